@@ -1,0 +1,154 @@
+# stwind-companion default configuration.
+#
+# The single source of defaults: every key must be here, a user file (--config FILE,
+# /etc/stwind-companion/config.yaml on the drone) overrides any subset of them.
+# Units: SI and radians inside; config keys ending in _deg are degrees.
+# Frames: NED world, FRD body (SPEC 2).
+
+vehicle:
+  # Paper Table I (Hamadi et al., ICUAS 2019) unless said otherwise.
+  mass_kg: 1.05                     # kg
+  arm_length_m: 0.21                # m, centre to rotor axis
+  inertia_kg_m2: [3.47e-2, 3.47e-2, 5.31e-2]   # kg m^2, Ixx Iyy Izz (FRD principal axes)
+  thrust_coefficient_n_s2: 2.1e-5   # Kf, N s^2/rad^2: rotor thrust F = Kf w^2
+  torque_coefficient_n_m_s2: 4.0e-7 # Kt, N m s^2/rad^2: reaction torque tau = Kt w^2
+  # The paper gives no w_max. 500 rad/s gives T_max = 4 Kf w_max^2 = 21.0 N, a
+  # thrust-to-weight ratio of 2.04 (SPEC 3 asks for ~2); true hover throttle = 0.49.
+  max_rotor_speed_rad_s: 500.0      # rad/s
+  min_rotor_speed_rad_s: 0.0        # rad/s (motor floor; 0 = may stop)
+  motor_time_constant_s: 0.03       # s, first-order motor lag (SPEC 3: 20-50 ms)
+  rotor_inertia_kg_m2: 0.0          # Jr, kg m^2; 0 turns the gyroscopic term off
+  frame: plus                       # plus (paper Fig. 1) or x
+
+controller:
+  name: sta-observer                # sta-observer | sta | adaptive-sta | pid | pid-observer
+  rate_hz: 50.0                     # Hz, outer-loop rate (one cycle per telemetry sample)
+
+  altitude:                         # SPEC 4.1, paper eqs. 19-29
+    lambda_z: 2.5                   # 1/s, surface slope (paper Table II lambda_1z)
+    k1: 4.5                         # m^0.5/s^2 ... acts on acceleration (paper K1z')
+    k2: 4.5                         # m/s^3, integral gain (paper K2z')
+    # sat(s/eps) in place of sgn in both STA terms: at 50 Hz the sgn form chatters the
+    # thrust (SPEC 4.1; on the real firmware the sgn integral swung throttle 0.29-0.40).
+    sat_eps_m_s: 0.05               # m/s
+
+  horizontal:                       # SPEC 4.2, paper eqs. 38-50
+    # Tuned, not the paper's (config/paper.yaml has Table II): the paper's Kp=1, K1=0.5,
+    # K2=0.25 leave metres of lag on the 5 N ramp. Kp=3 and K1=2 make the sliding
+    # surface converge in ~0.5 s, still well inside ArduCopter's attitude bandwidth
+    # (90 % of a step in ~0.37 s), so no oscillation through the attitude lag.
+    kp: 3.0                         # 1/s, position gain of v_ref = v_r - Kp (p - p_r)
+    k1: 2.0                         # K1 of -K1 |sigma|^(2/3) sgn(sigma)
+    k2: 0.25                        # K2 of -K2 INT |sigma|^(1/3) sgn(sigma)
+    # sat(sigma/eps) in the law: removes the mm-cm limit cycle of the |sigma|^(2/3) term
+    # against the attitude lag (SPEC 4.2, paper eq. 54).
+    sat_eps_m_s: 0.03               # m/s
+
+  observer:                         # SPEC 4.2 super-twisting wind-force observer
+    # a_k = lambda_k L^(1/(3-k)), lambda = (3, 1.5, 1.1), L = 3 m/s^4 (bound on |b''|):
+    # a0 = 3 L^(1/3), a1 = 1.5 L^(1/2), a2 = 1.1 L. The paper's Table III (a2 = 0.05,
+    # L ~ 0.05) lags seconds behind a 5 N wind ramped in over 2 s (b' ~ 2.4 m/s^3).
+    # L = 3 tracks that ramp; larger L buys little and chatters more under noise.
+    gains_x: [4.327, 2.598, 3.3]
+    gains_y: [4.327, 2.598, 3.3]
+    deadband_n: 0.05                # N, |F_hat_i| below this is not fed to the law (paper V.B)
+
+  adaptive_sta:                     # SPEC 5, Shtessel-Taleb-Plestan 2012, paper Table IV
+    # Mapping of Table IV: lambda1 -> lambda (surface slope s = e' + lambda e);
+    # lambda2 -> alpha_initial (the starting STA gain); lambda3 has no counterpart in the
+    # 2012 law and is unused; omega -> omega (adaptation rate); eta -> eta (floor-recovery
+    # rate); beta -> epsilon (beta_i = 2 epsilon alpha_i, the integral gain's scale).
+    # mu (not in the table) must exceed the sampled STA's accuracy at 50 Hz or alpha winds
+    # up without end (control_anchors 1a); alpha is clamped to [alpha_min, alpha_max].
+    x: {lambda: 2.5, omega: 4.1, eta: 1.03, epsilon: 0.5, mu: 0.05, alpha_min: 0.1, alpha_max: 20.0, alpha_initial: 1.25}
+    y: {lambda: 2.5, omega: 4.1, eta: 1.03, epsilon: 0.5, mu: 0.05, alpha_min: 0.1, alpha_max: 20.0, alpha_initial: 1.25}
+    z: {lambda: 5.0, omega: 6.8, eta: 3.25, epsilon: 0.8, mu: 0.05, alpha_min: 0.1, alpha_max: 30.0, alpha_initial: 3.12}
+
+  pid:                              # SPEC 5: ArduCopter AC_PosControl defaults, in SI
+    pos_xy_p: 1.0                   # 1/s        (PSC_POSXY_P 1.0)
+    vel_xy_p: 2.0                   # 1/s        (PSC_VELXY_P 2.0)
+    vel_xy_i: 1.0                   # 1/s^2      (PSC_VELXY_I 1.0)
+    vel_xy_d: 0.25                  # -          (PSC_VELXY_D 0.25)
+    vel_xy_imax_m_s2: 10.0          # m/s^2      (PSC_VELXY_IMAX 1000 cm/s^2)
+    vel_xy_filter_hz: 5.0           # Hz         (PSC_VELXY_FLTE/FLTD 5 Hz)
+    pos_z_p: 1.0                    # 1/s        (PSC_POSZ_P 1.0)
+    vel_z_p: 5.0                    # 1/s        (PSC_VELZ_P 5.0)
+    # PSC_ACCZ_P 0.5 / I 1.0 are per-mille throttle per cm/s^2: 0.05 throttle per m/s^2.
+    # Scaled to this vehicle (T_max 21 N, m 1.05 kg): 0.05 * 21 / 1.05 = 1.0 m/s^2 of
+    # thrust acceleration per m/s^2 of error; I likewise 2.0 /s.
+    acc_z_p: 1.0                    # -
+    acc_z_i: 2.0                    # 1/s
+    acc_z_imax_m_s2: 8.0            # m/s^2      (PSC_ACCZ_IMAX 800 per-mille, scaled)
+    acc_z_filter_hz: 20.0           # Hz         (PSC_ACCZ_FLTE 20 Hz)
+
+limits:
+  # Hard bounds on every command. 40 deg (ArduCopter's default ANGLE_MAX is 30 deg): with
+  # thrust-to-weight ~2 this gives a wind capacity m g tan(40 deg) = 8.6 N, so the
+  # paper's 5 N case is flyable with margin (SPEC 8).
+  angle_max_deg: 40.0               # deg, tilt of the commanded thrust vector
+  thrust_min_n: 1.0                 # N, keeps the rotors spinning and attitude controllable
+  thrust_max_n: 18.9                # N, 90 % of T_max: headroom for the attitude loop
+
+thrust_scale:                       # SPEC 4.5: online thrust-scale estimate
+  # The hover throttle an autopilot reports (MOT_THST_HOVER) can be 10-25 % off; the
+  # estimator learns the ratio true/assumed thrust from the vertical dynamics,
+  # m a_z = m g - k T cos(tilt), low-pass filtered with this time constant.
+  time_constant_s: 2.0              # s
+  max_correction: 0.4               # fraction: k stays within [1 - 0.4, 1 + 0.4]
+  max_accel_m_s2: 3.0               # m/s^2: learn only while |a_z| is below this
+
+alarm:                              # SPEC 8: on |F_hat_xy|
+  # Capacity m g tan(angle_max) = 1.05 * 9.81 * tan(40 deg) = 8.64 N. Warning at 64 %
+  # and alarm at 75 % of it leave the paper's 5 N flyable and land before control is
+  # lost in wind-ramp (0 -> 8 N over 40 s: alarm ~2 s after 6.5 N, at ~6.9 N).
+  warn_force_n: 5.5                 # N
+  warn_hold_s: 1.0                  # s above the level before the warning
+  alarm_force_n: 6.5                # N
+  alarm_hold_s: 1.0                 # s above the level before the alarm (LAND)
+
+sim:                                # the simulated plant (sitl), SPEC 3 and 6
+  physics_rate_hz: 400.0            # Hz, fixed-step RK4
+  telemetry_rate_hz: 50.0           # Hz, state-estimate samples (LOCAL_POSITION_NED rate)
+  inner_loop: ardupilot             # ardupilot (SPEC 6 default) | paper-sta
+  thrust_expo: 0.65                 # MOT_THST_EXPO of the simulated ESC/motor curve
+
+  attitude:                         # ArduCopter AC_AttitudeControl defaults (reference 8)
+    input_tc_s: 0.15                # s, ATC_INPUT_TC
+    angle_p: 4.5                    # 1/s, ATC_ANG_RLL/PIT_P
+    accel_max_deg_s2: 1100.0        # deg/s^2, ATC_ACCEL_R/P_MAX 110000 cdeg/s^2
+    yaw_accel_max_deg_s2: 270.0     # deg/s^2, ATC_ACCEL_Y_MAX 27000 cdeg/s^2
+    rate_p: 0.135                   # ATC_RAT_RLL/PIT_P, normalised mixer units per rad/s
+    rate_i: 0.135                   # ATC_RAT_RLL/PIT_I
+    rate_d: 0.0036                  # ATC_RAT_RLL/PIT_D
+    rate_imax: 0.5                  # ATC_RAT_RLL/PIT_IMAX
+    rate_filter_hz: 20.0            # Hz, ATC_RAT_*_FLTD/FLTT
+    yaw_rate_p: 0.18                # ATC_RAT_YAW_P
+    yaw_rate_i: 0.018               # ATC_RAT_YAW_I
+    yaw_rate_imax: 0.5              # ATC_RAT_YAW_IMAX
+    yaw_rate_filter_hz: 2.5         # Hz, ATC_RAT_YAW_FLTE
+    rate_max_deg_s: 720.0           # deg/s, cap on the target body rate
+
+  paper_attitude:                   # paper eqs. 30, 37, Table II (option inner_loop: paper-sta)
+    lambda_rp: 3.5
+    k1_rp: 4.5
+    k2_rp: 4.5
+    lambda_yaw: 2.1
+    k1_yaw: 5.0
+    k2_yaw: 3.5
+    sat_eps_rad_s: 0.05             # rad/s, sat(s/eps) in place of sgn (paper eq. 54)
+
+  drag:                             # wind as air velocity -> force (SPEC 3)
+    # F = -(c1 + c2 |v_air|) v_air. 0.3 N/(m/s) is the rotor momentum drag of a ~1 kg
+    # quad (control_anchors 7: 0.15-0.45 /s per kg), 0.04 N/(m/s)^2 = 1/2 rho CdA with
+    # CdA ~ 0.065 m^2. Then 0.2 N <-> 0.6 m/s and 5 N <-> 8.0 m/s of wind.
+    linear_n_per_m_s: 0.3
+    quadratic_n_per_m2_s2: 0.04
+
+  noise:                            # EKF-like state estimate = truth + these (when on)
+    position_std_m: 0.01            # m, white
+    position_bias_walk_m_per_sqrt_s: 0.005   # m/sqrt(s): GPS wander, ~0.12 m over 10 min
+    velocity_std_m_s: 0.02          # m/s, white
+    attitude_std_rad: 0.002         # rad, white (~0.1 deg)
+    rate_std_rad_s: 0.005           # rad/s, white
+    delay_s: 0.02                   # s, transport delay of the estimate
+  seed: 1                           # default RNG seed for noise and turbulence

@@ -1,0 +1,58 @@
+"""State, reference and command types of the controller core (issue 2 public API).
+
+Vectors are 3-tuples of floats in NED (m, m/s, m/s^2); angles in rad (ZYX Euler, FRD
+body). Tuples rather than numpy arrays: the core runs at 50-100 Hz on a Raspberry Pi,
+where numpy's per-call overhead on 3-vectors costs more than the arithmetic.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Mapping
+
+Vec3 = tuple[float, float, float]
+ZERO3: Vec3 = (0.0, 0.0, 0.0)
+
+
+@dataclass(frozen=True, slots=True)
+class VehicleState:
+    """What the state estimate says at ``time_s`` (from telemetry timestamps)."""
+
+    time_s: float
+    position_ned: Vec3
+    velocity_ned: Vec3
+    roll: float
+    pitch: float
+    yaw: float
+    body_rates: Vec3 = ZERO3
+
+    def is_finite(self) -> bool:
+        values = (self.time_s, *self.position_ned, *self.velocity_ned, self.roll, self.pitch, self.yaw, *self.body_rates)
+        return all(math.isfinite(v) for v in values)
+
+
+@dataclass(frozen=True, slots=True)
+class Reference:
+    """Trajectory reference: p_r, v_r, a_r (NED) and the yaw reference psi_r."""
+
+    position_ned: Vec3
+    velocity_ned: Vec3 = ZERO3
+    acceleration_ned: Vec3 = ZERO3
+    yaw: float = 0.0
+
+
+@dataclass(frozen=True, slots=True)
+class AttitudeThrustCommand:
+    """Outer-loop output: attitude target (rad, ZYX Euler NED/FRD) and collective thrust (N)."""
+
+    roll: float
+    pitch: float
+    yaw: float
+    thrust_n: float
+    diagnostics: Mapping[str, float] = field(default_factory=dict)
+
+    @property
+    def tilt(self) -> float:
+        """Tilt of the commanded thrust axis from vertical, rad."""
+        return math.acos(max(-1.0, min(1.0, math.cos(self.roll) * math.cos(self.pitch))))
