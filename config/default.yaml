@@ -73,13 +73,12 @@ controller:
     vel_xy_filter_hz: 5.0           # Hz         (PSC_VELXY_FLTE/FLTD 5 Hz)
     pos_z_p: 1.0                    # 1/s        (PSC_POSZ_P 1.0)
     vel_z_p: 5.0                    # 1/s        (PSC_VELZ_P 5.0)
-    # PSC_ACCZ_P 0.5 / I 1.0 are per-mille throttle per cm/s^2: 0.05 throttle per m/s^2.
-    # Scaled to this vehicle (T_max 21 N, m 1.05 kg): 0.05 * 21 / 1.05 = 1.0 m/s^2 of
-    # thrust acceleration per m/s^2 of error; I likewise 2.0 /s.
-    acc_z_p: 1.0                    # -
-    acc_z_i: 2.0                    # 1/s
-    acc_z_imax_m_s2: 8.0            # m/s^2      (PSC_ACCZ_IMAX 800 per-mille, scaled)
-    acc_z_filter_hz: 20.0           # Hz         (PSC_ACCZ_FLTE 20 Hz)
+    # ArduCopter closes a third, acceleration loop (PSC_ACCZ_P/I) on the IMU; its
+    # integrator is what absorbs a hover-thrust error. The state estimate carries no
+    # acceleration, so here that integrator acts on the velocity error; 1.0 /s^2 settles
+    # a 10 % hover-thrust error in ~2 s, as PSC_ACCZ_I does on a real vehicle.
+    vel_z_i: 1.0                    # 1/s^2
+    vel_z_imax_m_s2: 8.0            # m/s^2      (PSC_ACCZ_IMAX 800 per-mille, scaled)
 
 limits:
   # Hard bounds on every command. 40 deg (ArduCopter's default ANGLE_MAX is 30 deg): with

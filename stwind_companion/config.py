@@ -128,10 +128,8 @@ class PidConfig:
     vel_xy_filter_hz: float = num(gt=0)
     pos_z_p: float = num(ge=0)
     vel_z_p: float = num(ge=0)
-    acc_z_p: float = num(ge=0)
-    acc_z_i: float = num(ge=0)
-    acc_z_imax_m_s2: float = num(ge=0)
-    acc_z_filter_hz: float = num(gt=0)
+    vel_z_i: float = num(ge=0)
+    vel_z_imax_m_s2: float = num(ge=0)
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,189 @@
+"""The outer-loop controllers, all one mechanism (SPEC 4 and 5).
+
+:class:`OuterLoopController` composes three per-axis laws (:mod:`.laws`), an optional
+:class:`~stwind_companion.control.observer.WindObserver` and the acceleration-to-attitude
+mapping of SPEC 4.3. The five named controllers differ only in which laws they use and
+whether the observer's estimate is fed to the horizontal laws:
+
+| name           | x, y laws                  | z law              | observer used |
+|----------------|----------------------------|--------------------|---------------|
+| ``sta-observer`` | smooth 2-SMC (SPEC 4.2)  | STA (SPEC 4.1)     | yes           |
+| ``sta``        | smooth 2-SMC, z1_used = 0  | STA                | no            |
+| ``adaptive-sta`` | adaptive STA (SPEC 5)    | adaptive STA       | no            |
+| ``pid``        | AC_PosControl cascade      | AC_PosControl      | no            |
+| ``pid-observer`` | AC_PosControl cascade    | AC_PosControl      | yes           |
+
+Every command is finite and inside ``limits`` for any finite state: the thrust is
+clamped to [thrust_min_n, thrust_max_n] and the horizontal command is scaled so the
+commanded tilt never exceeds angle_max (SPEC 4.3); integrators are frozen while the
+command saturates (anti-windup).
+"""
+
+from __future__ import annotations
+
+import math
+
+from stwind_companion.control.laws import AdaptiveGains, PidAxis, SlidingModeAxis
+from stwind_companion.control.observer import WindObserver, thrust_acceleration_xy
+from stwind_companion.control.types import AttitudeThrustCommand, Reference, VehicleState
+from stwind_companion.frames import GRAVITY_M_S2
+
+MAX_DT_S = 0.5
+"""A gap between samples longer than this is not integrated (the loop was interrupted)."""
+
+MIN_THRUST_COSINE = 0.5
+"""Floor on cos(phi) cos(theta) in the 1/(cos cos) thrust compensation (60 deg)."""
+
+
+def tilt_limited_attitude(
+    a_x: float, a_y: float, thrust_n: float, mass_kg: float, yaw: float, sin_angle_max: float
+) -> tuple[float, float, bool]:
+    """SPEC 4.3 (paper eqs. 35, 50 in NED): horizontal acceleration -> (roll_r, pitch_r).
+
+    u = -m a_h / T, its norm bounded by sin(angle_max) (scaling the vector, not clipping
+    an axis), then phi_r = asin(S psi u_x - C psi u_y), theta_r = asin((C psi u_x +
+    S psi u_y) / C phi_r). Returns (roll, pitch, saturated).
+    """
+    k = -mass_kg / thrust_n
+    u_x, u_y = k * a_x, k * a_y
+    norm = math.hypot(u_x, u_y)
+    saturated = norm > sin_angle_max
+    if saturated:
+        s = sin_angle_max / norm
+        u_x, u_y = u_x * s, u_y * s
+    c, s = math.cos(yaw), math.sin(yaw)
+    roll = math.asin(max(-1.0, min(1.0, s * u_x - c * u_y)))
+    pitch = math.asin(max(-1.0, min(1.0, (c * u_x + s * u_y) / math.cos(roll))))
+    return roll, pitch, saturated
+
+
+class OuterLoopController:
+    """Position/velocity tracking -> attitude target and collective thrust."""
+
+    def __init__(self, name: str, config, x_law, y_law, z_law, observer: WindObserver | None, use_observer: bool):
+        self.name = name
+        self.mass_kg = config.vehicle.mass_kg
+        limits = config.limits
+        self.thrust_min_n = limits.thrust_min_n
+        self.thrust_max_n = limits.thrust_max_n
+        self.angle_max_rad = limits.angle_max_rad
+        self._sin_angle_max = math.sin(self.angle_max_rad)
+        self.x_law, self.y_law, self.z_law = x_law, y_law, z_law
+        self.observer = observer
+        self.use_observer = use_observer and observer is not None
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget all integral and observer state; the next update starts afresh."""
+        for law in (self.x_law, self.y_law, self.z_law):
+            law.reset()
+        if self.observer is not None:
+            self.observer.reset()
+        self._last_thrust_n = self.mass_kg * GRAVITY_M_S2
+
+    @property
+    def wind_force_estimate_n(self) -> tuple[float, float]:
+        """Raw observer estimate (N, NED); (0, 0) for a controller without observer."""
+        return self.observer.wind_force_estimate_n if self.observer is not None else (0.0, 0.0)
+
+    @property
+    def last_thrust_n(self) -> float:
+        return self._last_thrust_n
+
+    def hover_command(self, yaw: float) -> AttitudeThrustCommand:
+        """Level attitude at hover thrust: the fallback for unusable input."""
+        thrust = min(self.thrust_max_n, max(self.thrust_min_n, self.mass_kg * GRAVITY_M_S2))
+        return AttitudeThrustCommand(0.0, 0.0, yaw if math.isfinite(yaw) else 0.0, thrust, {"fallback": 1.0})
+
+    def update(self, state: VehicleState, ref: Reference, dt: float) -> AttitudeThrustCommand:
+        """One outer-loop cycle; ``dt`` is the time since the previous sample (s)."""
+        if not (math.isfinite(dt) and state.is_finite() and _reference_finite(ref)):
+            return self.hover_command(ref.yaw)
+        integrate = 0.0 < dt <= MAX_DT_S
+        dt_int = dt if integrate else 0.0
+        px, py, pz = state.position_ned
+        vx, vy, vz = state.velocity_ned
+        rx, ry, rz = ref.position_ned
+        rvx, rvy, rvz = ref.velocity_ned
+        rax, ray, raz = ref.acceleration_ned
+        roll_m, pitch_m, yaw_m = state.roll, state.pitch, state.yaw
+
+        comp_x = comp_y = 0.0
+        observer = self.observer
+        if observer is not None:
+            a_thr = thrust_acceleration_xy(self._last_thrust_n, self.mass_kg, roll_m, pitch_m, yaw_m)
+            observer.update((vx, vy), a_thr, dt_int)
+            if self.use_observer:
+                comp_x, comp_y = observer.compensation_accel_m_s2
+
+        # Vertical: a_z command -> T = m (g - a_z) / (c phi c theta), measured angles (SPEC 4.1).
+        a_z = self.z_law.command(pz - rz, vz - rvz, raz, 0.0)
+        cc = max(MIN_THRUST_COSINE, math.cos(roll_m) * math.cos(pitch_m))
+        thrust_raw = self.mass_kg * (GRAVITY_M_S2 - a_z) / cc
+        thrust = min(self.thrust_max_n, max(self.thrust_min_n, thrust_raw))
+        thrust_saturated = thrust != thrust_raw
+
+        # Horizontal (SPEC 4.2), then tilt-limited attitude (SPEC 4.3).
+        a_x = self.x_law.command(px - rx, vx - rvx, rax, comp_x)
+        a_y = self.y_law.command(py - ry, vy - rvy, ray, comp_y)
+        yaw_r = ref.yaw
+        roll_r, pitch_r, tilt_saturated = tilt_limited_attitude(a_x, a_y, thrust, self.mass_kg, yaw_r, self._sin_angle_max)
+
+        self.x_law.advance(dt_int, tilt_saturated)
+        self.y_law.advance(dt_int, tilt_saturated)
+        self.z_law.advance(dt_int, thrust_saturated)
+        self._last_thrust_n = thrust
+        fx, fy = self.wind_force_estimate_n
+        diagnostics = {
+            "sigma_x": self.x_law.sigma,
+            "sigma_y": self.y_law.sigma,
+            "sigma_z": self.z_law.sigma,
+            "wind_fx_n": fx,
+            "wind_fy_n": fy,
+            "tilt_saturated": float(tilt_saturated),
+            "thrust_saturated": float(thrust_saturated),
+        }
+        return AttitudeThrustCommand(roll_r, pitch_r, yaw_r, thrust, diagnostics)
+
+
+def _reference_finite(ref: Reference) -> bool:
+    return all(math.isfinite(v) for v in (*ref.position_ned, *ref.velocity_ned, *ref.acceleration_ned, ref.yaw))
+
+
+def _sliding_laws(config) -> tuple[SlidingModeAxis, SlidingModeAxis, SlidingModeAxis]:
+    h, z = config.controller.horizontal, config.controller.altitude
+    x = SlidingModeAxis(h.kp, h.k1, 2.0 / 3.0, h.k2, 1.0 / 3.0, h.sat_eps_m_s)
+    y = SlidingModeAxis(h.kp, h.k1, 2.0 / 3.0, h.k2, 1.0 / 3.0, h.sat_eps_m_s)
+    zl = SlidingModeAxis(z.lambda_z, z.k1, 0.5, z.k2, 0.0, z.sat_eps_m_s)
+    return x, y, zl
+
+
+def _adaptive_law(g) -> SlidingModeAxis:
+    gains = AdaptiveGains(g.omega, g.eta, g.epsilon, g.mu, g.alpha_min, g.alpha_max, g.alpha_initial)
+    return SlidingModeAxis(g.lambda_, 0.0, 0.5, 0.0, 0.0, 0.0, adaptive=gains)
+
+
+def _pid_laws(config) -> tuple[PidAxis, PidAxis, PidAxis]:
+    p = config.controller.pid
+    x = PidAxis(p.pos_xy_p, p.vel_xy_p, p.vel_xy_i, p.vel_xy_d, p.vel_xy_imax_m_s2, p.vel_xy_filter_hz)
+    y = PidAxis(p.pos_xy_p, p.vel_xy_p, p.vel_xy_i, p.vel_xy_d, p.vel_xy_imax_m_s2, p.vel_xy_filter_hz)
+    z = PidAxis(p.pos_z_p, p.vel_z_p, p.vel_z_i, 0.0, p.vel_z_imax_m_s2, p.vel_xy_filter_hz)
+    return x, y, z
+
+
+def make_controller(name: str, config) -> OuterLoopController:
+    """Build a named controller (SPEC 5) from a loaded config."""
+    if name in ("sta-observer", "sta"):
+        laws = _sliding_laws(config)
+    elif name == "adaptive-sta":
+        a = config.controller.adaptive_sta
+        laws = (_adaptive_law(a.x), _adaptive_law(a.y), _adaptive_law(a.z))
+    elif name in ("pid", "pid-observer"):
+        laws = _pid_laws(config)
+    else:
+        from stwind_companion.config import CONTROLLER_NAMES
+
+        raise ValueError(f"unknown controller {name!r}; known: {', '.join(CONTROLLER_NAMES)}")
+    with_observer = name in ("sta-observer", "pid-observer")
+    observer = WindObserver.from_config(config) if with_observer else None
+    return OuterLoopController(name, config, *laws, observer=observer, use_observer=with_observer)

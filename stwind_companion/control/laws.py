@@ -1,0 +1,143 @@
+"""Per-axis outer-loop laws: each turns tracking errors into an acceleration command.
+
+One interface serves every axis and every controller:
+
+    a_cmd = law.command(e_p, e_v, a_r, comp)   # no state change
+    law.advance(dt, frozen)                    # integrate (skipped while saturated)
+
+with e_p = p - p_r, e_v = v - v_r (NED, per axis), a_r the reference acceleration and
+``comp`` the disturbance acceleration to cancel (the observer's z1, or 0).
+
+:class:`SlidingModeAxis` covers both the paper's laws with one formula on the sliding
+variable sigma = e_v + c e_p:
+
+    a_cmd = a_r - c e_v - comp - k1 |sigma|^p1 sw(sigma) - INT k2 |sigma|^p2 sw(sigma) dt
+
+- p1 = 2/3, p2 = 1/3, c = Kp: the smooth second-order sliding mode of SPEC 4.2
+  (paper eqs. 48-49), with v_ref = v_r - Kp e_p, a_ref = a_r - Kp e_v, sigma = v - v_ref;
+- p1 = 1/2, p2 = 0, c = lambda_z: the super-twisting altitude law of SPEC 4.1 (paper
+  eqs. 19-29). In the paper's variables e_z = z_r - z and s_z = e_z' + lambda_z e_z =
+  -sigma, and T = m/(c phi c theta) (g - z_r'' - lambda_z e_z' - K1 ... - K2 ...) is
+  exactly a_cmd_z = g - T c phi c theta / m with the formula above.
+
+sw(x) is sgn(x), or sat(x/eps) with a boundary layer eps > 0 (paper eq. 54).
+With an :class:`AdaptiveGains` attached, k1 = alpha(t) and k2 = 2 eps alpha(t) follow
+the Shtessel-Taleb-Plestan adaptation (SPEC 5, ``adaptive-sta``).
+
+:class:`PidAxis` is the ArduCopter AC_PosControl cascade on one axis (SPEC 5, ``pid``).
+"""
+
+from __future__ import annotations
+
+import math
+
+from stwind_companion.control.smc import sign, switch
+
+
+class AdaptiveGains:
+    """alpha' = omega sgn(|sigma| - mu) if alpha > alpha_m else eta; beta = 2 eps alpha.
+
+    Shtessel, Taleb, Plestan, Automatica 48(5), 2012; alpha clamped to
+    [alpha_min, alpha_max]; mu above the sampled STA's accuracy (SPEC 5).
+    """
+
+    __slots__ = ("omega", "eta", "epsilon", "mu", "alpha_min", "alpha_max", "alpha_initial", "alpha")
+
+    def __init__(self, omega: float, eta: float, epsilon: float, mu: float, alpha_min: float, alpha_max: float, alpha_initial: float):
+        self.omega, self.eta, self.epsilon, self.mu = omega, eta, epsilon, mu
+        self.alpha_min, self.alpha_max, self.alpha_initial = alpha_min, alpha_max, alpha_initial
+        self.alpha = alpha_initial
+
+    def reset(self) -> None:
+        self.alpha = self.alpha_initial
+
+    @property
+    def k1(self) -> float:
+        return self.alpha
+
+    @property
+    def k2(self) -> float:
+        return 2.0 * self.epsilon * self.alpha
+
+    def advance(self, sigma: float, dt: float) -> None:
+        rate = self.omega * sign(abs(sigma) - self.mu) if self.alpha > self.alpha_min else self.eta
+        self.alpha = min(self.alpha_max, max(self.alpha_min, self.alpha + rate * dt))
+
+
+class SlidingModeAxis:
+    """The paper's sliding-mode laws on one axis (see the module docstring)."""
+
+    __slots__ = ("slope", "k1", "p1", "k2", "p2", "eps", "adaptive", "integral", "_sigma")
+
+    def __init__(self, slope: float, k1: float, p1: float, k2: float, p2: float, eps: float, adaptive: AdaptiveGains | None = None):
+        self.slope, self.k1, self.p1, self.k2, self.p2, self.eps = slope, k1, p1, k2, p2, eps
+        self.adaptive = adaptive
+        self.integral = 0.0
+        self._sigma = 0.0
+
+    def reset(self) -> None:
+        self.integral = 0.0
+        self._sigma = 0.0
+        if self.adaptive is not None:
+            self.adaptive.reset()
+
+    @property
+    def sigma(self) -> float:
+        return self._sigma
+
+    def command(self, e_p: float, e_v: float, a_r: float, comp: float) -> float:
+        sigma = e_v + self.slope * e_p
+        self._sigma = sigma
+        k1 = self.k1 if self.adaptive is None else self.adaptive.k1
+        mag = abs(sigma)
+        term = k1 * mag**self.p1 * switch(sigma, self.eps) if mag > 0.0 else 0.0
+        return a_r - self.slope * e_v - comp - term - self.integral
+
+    def advance(self, dt: float, frozen: bool) -> None:
+        sigma = self._sigma
+        k2 = self.k2 if self.adaptive is None else self.adaptive.k2
+        if not frozen and sigma != 0.0:
+            self.integral += dt * k2 * abs(sigma) ** self.p2 * switch(sigma, self.eps)
+        if self.adaptive is not None:
+            self.adaptive.advance(sigma, dt)
+
+
+class PidAxis:
+    """AC_PosControl on one axis: position P -> velocity PID with feed-forward -> accel.
+
+    v_target = v_r - pos_p e_p; a_cmd = a_r + vel_p e + vel_i INT e + vel_d e' with
+    e = v_target - v, the D term low-pass filtered, the integral clamped to +-imax.
+    """
+
+    __slots__ = ("pos_p", "vel_p", "vel_i", "vel_d", "imax", "filter_hz", "integral", "_err", "_err_prev", "_deriv", "_has_prev")
+
+    def __init__(self, pos_p: float, vel_p: float, vel_i: float, vel_d: float, imax: float, filter_hz: float):
+        self.pos_p, self.vel_p, self.vel_i, self.vel_d = pos_p, vel_p, vel_i, vel_d
+        self.imax, self.filter_hz = imax, filter_hz
+        self.reset()
+
+    def reset(self) -> None:
+        self.integral = 0.0
+        self._err = 0.0
+        self._err_prev = 0.0
+        self._deriv = 0.0
+        self._has_prev = False
+
+    @property
+    def sigma(self) -> float:
+        """The velocity error (the PID's counterpart of a sliding variable), for logs."""
+        return self._err
+
+    def command(self, e_p: float, e_v: float, a_r: float, comp: float) -> float:
+        err = -e_v - self.pos_p * e_p
+        self._err = err
+        return a_r - comp + self.vel_p * err + self.integral + self.vel_d * self._deriv
+
+    def advance(self, dt: float, frozen: bool) -> None:
+        err = self._err
+        if self._has_prev and dt > 0.0:
+            alpha = 1.0 - math.exp(-2.0 * math.pi * self.filter_hz * dt)
+            self._deriv += alpha * ((err - self._err_prev) / dt - self._deriv)
+        self._err_prev, self._has_prev = err, True
+        if not frozen:
+            self.integral = min(self.imax, max(-self.imax, self.integral + self.vel_i * err * dt))
