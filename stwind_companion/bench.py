@@ -1,0 +1,89 @@
+"""``stwind-companion bench``: speed figures, measured (never asserted in unit tests).
+
+- each controller's ``update()``: median and p99 in microseconds, on a state sequence
+  from a real closed-loop run (so the laws take their real branches);
+- the in-process simulator's speed as a multiple of real time (paper-circle, 5 N).
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import sys
+import time
+
+import numpy as np
+
+from stwind_companion.config import CONTROLLER_NAMES, load_config
+
+log = logging.getLogger(__name__)
+
+
+def register(sub) -> None:
+    p = sub.add_parser("bench", help="controller update latency and simulator speed")
+    p.add_argument("--config", default=None)
+    p.add_argument("--samples", type=int, default=20000, help="update() calls per controller")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=main)
+
+
+def _percentiles_us(samples_s: list[float]) -> dict:
+    a = np.asarray(samples_s) * 1e6
+    return {"median_us": float(np.median(a)), "p99_us": float(np.percentile(a, 99)), "n": int(a.size)}
+
+
+def bench_controllers(config, samples: int) -> dict:
+    """Time update() of each controller over states replayed from a closed-loop run."""
+    from stwind_companion.control import VehicleState, make_controller
+    from stwind_companion.simulation import get_scenario, run_scenario
+
+    run = run_scenario(config, get_scenario("paper-circle"), "sta-observer", wind_n=5.0, duration_s=20.0)
+    states = [
+        VehicleState(float(t), tuple(p), tuple(v), *map(float, att))
+        for t, p, v, att in zip(run.time_s, run.position_ned, run.velocity_ned, run.attitude_rad)
+    ]
+    traj = get_scenario("paper-circle").make_trajectory()
+    refs = [traj.reference(s.time_s) for s in states]
+    clock = time.perf_counter
+    out = {}
+    for name in CONTROLLER_NAMES:
+        ctl = make_controller(name, config)
+        timings = []
+        i = 0
+        while len(timings) < samples:
+            if i == len(states):
+                ctl.reset()
+                i = 0
+            t0 = clock()
+            ctl.update(states[i], refs[i], 0.02)
+            timings.append(clock() - t0)
+            i += 1
+        out[name] = _percentiles_us(timings)
+    return out
+
+
+def bench_simulator(config, sim_seconds: float = 40.0) -> dict:
+    from stwind_companion.simulation import get_scenario, run_scenario
+
+    t0 = time.perf_counter()
+    run_scenario(config, get_scenario("paper-circle"), "sta-observer", wind_n=5.0, duration_s=sim_seconds)
+    wall = time.perf_counter() - t0
+    return {"sim_seconds": sim_seconds, "wall_seconds": wall, "real_time_factor": sim_seconds / wall}
+
+
+def main(args) -> int:
+    config = load_config(args.config)
+    log.info("timing update() of %d controllers, %d calls each", len(CONTROLLER_NAMES), args.samples)
+    result = {"controllers": bench_controllers(config, args.samples)}
+    log.info("timing the in-process simulator")
+    result["simulator"] = bench_simulator(config)
+    if args.json:
+        json.dump(result, sys.stdout, indent=2)
+        print()
+        return 0
+    print(f"{'controller update()':<22}{'median us':>12}{'p99 us':>12}")
+    for name, r in result["controllers"].items():
+        print(f"{name:<22}{r['median_us']:>12.2f}{r['p99_us']:>12.2f}")
+    s = result["simulator"]
+    print(f"simulator: {s['sim_seconds']:.0f} s simulated in {s['wall_seconds']:.2f} s wall = {s['real_time_factor']:.1f}x real time")
+    return 0
