@@ -1,0 +1,147 @@
+"""Closed loop in one process: controller on the sensed state, sitl plant, wind (issue 2).
+
+The controller runs at ``controller.rate_hz`` on the plant's state estimate (with noise
+and delay when on), its dt taken from the estimate's own timestamps; the plant
+integrates at ``sim.physics_rate_hz``. With no autopilot in between, the thrust goes to
+the plant as T / T_max (the linearized collective the real mixer would produce). The
+same plant code serves the MAVLink fake autopilot.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from stwind_companion.alarm import WindAlarm
+from stwind_companion.control import Reference, make_controller
+from stwind_companion.frames import quaternion_from_euler
+from stwind_companion.simulation.scenarios import WIND_DIRECTION_NED, Scenario, WindSpec
+
+log = logging.getLogger(__name__)
+
+LAND_SPEED_M_S = 0.5
+"""Descent rate after the wind alarm in the in-process runs (ArduCopter LAND_SPEED)."""
+
+
+@dataclass
+class RunLog:
+    """Time series of one run (one row per controller cycle)."""
+
+    controller: str
+    time_s: np.ndarray
+    position_ned: np.ndarray        # (N, 3) true position
+    reference_ned: np.ndarray       # (N, 3)
+    velocity_ned: np.ndarray        # (N, 3) true velocity
+    attitude_rad: np.ndarray        # (N, 3) true roll, pitch, yaw
+    command: np.ndarray             # (N, 4) roll_r, pitch_r, yaw_r (rad), thrust (N)
+    force_estimate_n: np.ndarray    # (N, 2) controller's F_hat (0 without observer)
+    force_true_n: np.ndarray        # (N, 3) true wind force on the vehicle
+    landing: np.ndarray             # (N,) bool, descending after the alarm
+    alarm_time_s: float | None
+    warnings: int
+    alarms: int
+    landed: bool | None
+
+    @property
+    def thrust_n(self) -> np.ndarray:
+        return self.command[:, 3]
+
+    @property
+    def tilt_rad(self) -> np.ndarray:
+        return np.arccos(np.clip(np.cos(self.command[:, 0]) * np.cos(self.command[:, 1]), -1.0, 1.0))
+
+
+def build_wind(spec: WindSpec, config, seed: int):
+    """The plant's wind model for a scenario's :class:`WindSpec`."""
+    from sitl.plant import wind
+
+    dx, dy = WIND_DIRECTION_NED
+    if spec.kind == "force_ramp":
+        force = (spec.magnitude_n * dx, spec.magnitude_n * dy, 0.0)
+        return wind.ForceWind(wind.RampForce(force, spec.start_s, spec.ramp_s))
+    if spec.kind == "air":
+        speed = wind.air_speed_for_drag_force(spec.magnitude_n, config.sim.drag)
+        return wind.AirVelocityWind(
+            (speed * dx, speed * dy, 0.0), config.sim.drag, turbulence=spec.turbulence, seed=seed
+        )
+    raise ValueError(f"unknown wind kind {spec.kind!r}")
+
+
+def run_scenario(
+    config,
+    scenario: Scenario,
+    controller: str,
+    wind_n: float | None = None,
+    noise: bool | None = None,
+    seed: int | None = None,
+    duration_s: float | None = None,
+) -> RunLog:
+    """Fly ``scenario`` with the named controller; deterministic for a given seed."""
+    from sitl.plant.quadrotor import SimulatedQuadrotor
+
+    wind_n = scenario.default_wind_n if wind_n is None else wind_n
+    noise = scenario.noise_default if noise is None else noise
+    seed = config.sim.seed if seed is None else seed
+    duration = scenario.duration_s if duration_s is None else duration_s
+    traj = scenario.make_trajectory()
+    quad = SimulatedQuadrotor(
+        config, build_wind(scenario.make_wind(wind_n), config, seed), noise=noise, seed=seed,
+        initial_position_ned=scenario.initial_position_ned,
+    )
+    ctl = make_controller(controller, config)
+    alarm = WindAlarm.from_config(config)
+    period = 1.0 / config.controller.rate_hz
+    n = int(round(duration / period)) + 1
+    rows = {k: np.zeros((n, w)) for k, w in (("p", 3), ("r", 3), ("v", 3), ("a", 3), ("c", 4), ("f", 2), ("ft", 3))}
+    t_log = np.zeros(n)
+    landing = np.zeros(n, dtype=bool)
+    land_from: tuple[float, Reference] | None = None
+    landed = None if not scenario.land_on_alarm else False
+    last_time = None
+    k = 0
+    for k in range(n):
+        est = quad.estimate()
+        state = est.to_vehicle_state()
+        t = quad.time_s
+        dt = period if last_time is None else state.time_s - last_time
+        last_time = state.time_s
+        ref = traj.reference(t)
+        if land_from is not None:
+            t0, ref0 = land_from
+            z = min(0.5, ref0.position_ned[2] + LAND_SPEED_M_S * (t - t0))  # down to below ground
+            ref = Reference((ref0.position_ned[0], ref0.position_ned[1], z), (0.0, 0.0, LAND_SPEED_M_S), yaw=ref0.yaw)
+        cmd = ctl.update(state, ref, dt)
+        event = alarm.update(t, ctl.wind_force_estimate_n)
+        if event is not None:
+            log.info("%s t=%.2f s: %s", controller, t, event.message())
+            if alarm.alarmed and scenario.land_on_alarm and land_from is None:
+                land_from = (t, ref)
+        truth = quad.truth
+        t_log[k] = t
+        rows["p"][k] = truth.position_ned
+        rows["r"][k] = ref.position_ned
+        rows["v"][k] = truth.velocity_ned
+        rows["a"][k] = (truth.roll, truth.pitch, truth.yaw)
+        rows["c"][k] = (cmd.roll, cmd.pitch, cmd.yaw, cmd.thrust_n)
+        rows["f"][k] = ctl.wind_force_estimate_n
+        rows["ft"][k] = quad.wind_force_n
+        landing[k] = land_from is not None
+        if land_from is not None and truth.on_ground:
+            landed = True
+            break
+        quad.set_attitude_target(quaternion_from_euler(cmd.roll, cmd.pitch, cmd.yaw), cmd.thrust_n / quad.max_thrust_n)
+        quad.advance(period)
+    m = k + 1
+    return RunLog(
+        controller,
+        t_log[:m], rows["p"][:m], rows["r"][:m], rows["v"][:m], rows["a"][:m], rows["c"][:m],
+        rows["f"][:m], rows["ft"][:m], landing[:m],
+        alarm.alarm_time_s, alarm.warning_episodes, int(alarm.alarmed), landed,
+    )
+
+
+def is_finite_run(run: RunLog) -> bool:
+    return bool(np.all(np.isfinite(run.position_ned)) and np.all(np.isfinite(run.command)) and math.isfinite(run.time_s[-1]))
