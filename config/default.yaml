@@ -151,3 +151,110 @@ sim:                                # the simulated plant (sitl), SPEC 3 and 6
     rate_std_rad_s: 0.005           # rad/s, white
     delay_s: 0.02                   # s, transport delay of the estimate
   seed: 1                           # default RNG seed for noise and turbulence
+
+mavlink:                            # the companion's MAVLink link (issue 6; reference 5-7)
+  # pymavlink URL: udpin:0.0.0.0:14550 (ArduCopter's -A udp:127.0.0.1:14550 output),
+  # udpout:HOST:PORT, tcp:HOST:PORT, serial:/dev/ttyAMA0:921600 or /dev/serial0,921600.
+  connect: "udpin:0.0.0.0:14550"
+  baud: 921600                      # baud for a serial URL that gives none
+  # The companion shares the vehicle's sysid with MAV_COMP_ID_ONBOARD_COMPUTER (191)
+  # (reference 6); never 255, whose heartbeat would drive ArduCopter's GCS failsafe.
+  source_system: 1
+  source_component: 191
+  target_system: 1                  # the autopilot's sysid (SYSID_THISMAV / MAV_SYSID)
+  target_component: 1               # MAV_COMP_ID_AUTOPILOT1
+  heartbeat_rate_hz: 1.0            # Hz, own HEARTBEAT (type 18, autopilot 8; mavlink.io: ~1 Hz)
+  # MAVLink 2 signing key: a file holding the 32-byte secret, raw or as 64 hex digits,
+  # the same key as SETUP_SIGNING gave the autopilot. "" = unsigned link.
+  signing_key_file: ""
+  # GUID_OPTIONS bit 3 (8) makes SET_ATTITUDE_TARGET.thrust a thrust; without it the
+  # field is a climb rate (SPEC 4.5). false: refuse to fly and say how to fix it;
+  # true: set the bit on connect (PARAM_SET, confirmed by PARAM_VALUE).
+  set_guid_options: false
+  # Timeouts are vehicle seconds: at a simulator speed-up of N they last 1/N of the
+  # wall time (run --time-scale, demo --speedup).
+  command_timeout_s: 1.0            # s, wait for COMMAND_ACK before re-sending
+  command_retries: 3                # re-sends after the first try, then a clear failure
+  mode_confirm_timeout_s: 3.0       # s, HEARTBEAT.custom_mode must show a new mode (1 Hz: 3 beats)
+  param_timeout_s: 1.0              # s, wait for PARAM_VALUE (no reply at all for unknown names)
+  publish_rate_hz: 4.0              # Hz, NAMED_VALUE_FLOAT WIND_FX / WIND_FY / WIND_ALRM
+  streams:                          # MAV_CMD_SET_MESSAGE_INTERVAL on connect (fallback REQUEST_DATA_STREAM)
+    attitude_hz: 50.0               # ATTITUDE: the controller's attitude input
+    local_position_ned_hz: 50.0     # LOCAL_POSITION_NED: one control cycle per sample
+    ekf_status_report_hz: 2.0       # EKF health for WAITING_HEALTHY
+    attitude_target_hz: 10.0        # echo of the flown target (thrust while the autopilot flies)
+    sys_status_hz: 1.0              # battery and sensor health, logged
+    global_position_int_hz: 5.0     # altitude above home, logged (ground-station view)
+
+link:                               # telemetry loss (issue 6)
+  # No valid LOCAL_POSITION_NED for timeout_s -> stop commanding (ArduCopter's
+  # GUID_TIMEOUT, 3 s, then levels the vehicle and holds altitude). Back within
+  # resume_s and still GUIDED -> re-initialise the controller and go on; longer ->
+  # request LAND. resume_s stays below GUID_TIMEOUT, so a resumed vehicle is still
+  # flying the companion's last target, not drifting level in the wind.
+  timeout_s: 0.5                    # s
+  resume_s: 2.0                     # s
+  land_retry_s: 1.0                 # s, period of LAND requests while the link is down
+
+supervisor:                         # state machine (issue 6)
+  # auto: the companion sets GUIDED, arms and takes off (the SITL demo); on_guided (the
+  # drone default): the pilot arms and flies, the companion takes over when the pilot
+  # selects GUIDED in the air and flies the mission from where the vehicle is.
+  engage: on_guided
+  # EKF_STATUS_REPORT flags that must all be set: ATTITUDE|VEL_HORIZ|VEL_VERT|
+  # POS_HORIZ_REL|POS_HORIZ_ABS|POS_VERT_ABS|PRED_POS_HORIZ_REL|PRED_POS_HORIZ_ABS = 831,
+  # as ArduPilot's autotest wait_ekf_happy; CONST_POS_MODE (128) and UNINITIALIZED
+  # (1024) must be clear (reference 5).
+  ekf_required_flags: 831
+  healthy_timeout_s: 120.0          # s, give up waiting for a healthy vehicle (real EKF: ~40 s)
+  arm_retry_s: 2.0                  # s, re-try arming while pre-arm checks refuse
+  takeoff_timeout_s: 30.0           # s, NAV_TAKEOFF must reach the altitude within this, else LAND
+  takeoff_reached_fraction: 0.95    # take-off done at this fraction of mission.altitude_m
+  airborne_altitude_m: 0.5          # m above ground: on_guided engages only above this
+  # Touchdown from telemetry (SPEC 8: in strong wind the autopilot's land detector may
+  # never fire): below touchdown_altitude_m above the take-off ground, |vz| under
+  # touchdown_speed_m_s, for touchdown_hold_s.
+  touchdown_altitude_m: 0.2         # m
+  touchdown_speed_m_s: 0.1          # m/s
+  touchdown_hold_s: 1.0             # s
+  # ArduCopter disarms ~2 s after touchdown (reference, observed). Still armed this long
+  # after touchdown -> "landed, still armed" is reported loudly.
+  disarm_wait_s: 5.0                # s
+  disarm_on_touchdown: false        # true: the companion then sends a (forced) disarm itself
+  checks:                           # telemetry sanity checks: a failing sample is not flown
+    max_attitude_age_s: 0.1         # s, newest ATTITUDE older than this vs the position sample
+    # Position further than this from the prediction p + v dt is a glitch. At 50 Hz a
+    # vehicle at 20 m/s moves 0.4 m per sample; an EKF reset or GPS glitch jumps metres.
+    max_position_jump_m: 2.0        # m
+    max_velocity_m_s: 30.0          # m/s, larger |v| is rejected as absurd
+    # That many consecutive, mutually consistent jumped samples are an EKF position
+    # reset: accepted, and the mission reference is shifted by the same offset.
+    position_reset_samples: 10
+
+mission:                            # what the companion flies once engaged (trajectory.py)
+  # hover | line | circle | figure8, or the path of a mission YAML file (any of these,
+  # or "type: waypoints" with a list "points_ned"). Positions are relative to where the
+  # mission starts: the take-off point at altitude_m (auto), or the vehicle (on_guided).
+  name: circle
+  altitude_m: 2.0                   # m above the take-off point (auto engage)
+  hover:
+    duration_s: 30.0                # s
+  circle:                           # SPEC 7 paper-circle: R 3 m, period 20 s, 40 s
+    radius_m: 3.0
+    period_s: 20.0
+    duration_s: 40.0
+    direction: 1.0                  # +1 east side (paper), -1 mirrored
+  figure8:
+    size_m: 3.0                     # m, half-width along north
+    period_s: 20.0
+    duration_s: 40.0
+  line:                             # SPEC 7 paper-line: 12 m east at 0.3 m/s, then hold
+    offset_ned_m: [0.0, 12.0, 0.0]
+    speed_m_s: 0.3
+    hold_s: 5.0
+
+logging:                            # flight logs (issue 6)
+  log_dir: flight-logs              # one sub-folder per flight (systemd: LogsDirectory)
+  tlog: true                        # raw MAVLink both ways (.tlog: pymavlink, MAVExplorer)
+  csv: true                         # per-cycle table: state, reference, command, wind, alarm
+  status_period_s: 1.0              # s of wall time between live status lines

@@ -244,6 +244,156 @@ class SimConfig:
 
 
 @dataclass(frozen=True)
+class StreamRatesConfig:
+    """Telemetry rates the companion requests on connect (issue 6; reference section 5), Hz.
+
+    0 leaves a message unrequested. ATTITUDE, LOCAL_POSITION_NED and EKF_STATUS_REPORT
+    are required to fly; the others are used when they arrive.
+    """
+
+    attitude_hz: float = num(ge=0, le=400)
+    local_position_ned_hz: float = num(ge=0, le=400)
+    ekf_status_report_hz: float = num(ge=0, le=50)
+    attitude_target_hz: float = num(ge=0, le=400)
+    sys_status_hz: float = num(ge=0, le=50)
+    global_position_int_hz: float = num(ge=0, le=400)
+
+
+@dataclass(frozen=True)
+class MavlinkConfig:
+    """The companion's MAVLink link (issue 6, reference sections 5-7)."""
+
+    connect: str
+    baud: int = num(gt=0)
+    source_system: int = num(ge=1, le=255)
+    source_component: int = num(ge=1, le=255)
+    target_system: int = num(ge=1, le=255)
+    target_component: int = num(ge=1, le=255)
+    heartbeat_rate_hz: float = num(gt=0, le=10)
+    signing_key_file: str
+    set_guid_options: bool
+    command_timeout_s: float = num(gt=0)
+    command_retries: int = num(ge=0, le=20)
+    mode_confirm_timeout_s: float = num(gt=0)
+    param_timeout_s: float = num(gt=0)
+    publish_rate_hz: float = num(gt=0, le=50)
+    streams: StreamRatesConfig
+
+
+@dataclass(frozen=True)
+class LinkConfig:
+    """Telemetry-loss handling (issue 6): stop commanding, resume or land."""
+
+    timeout_s: float = num(gt=0)
+    resume_s: float = num(gt=0)
+    land_retry_s: float = num(gt=0)
+
+
+@dataclass(frozen=True)
+class TelemetryChecksConfig:
+    """Sanity checks that reject a telemetry sample instead of flying it (issue 6)."""
+
+    max_attitude_age_s: float = num(gt=0)
+    max_position_jump_m: float = num(gt=0)
+    max_velocity_m_s: float = num(gt=0)
+    position_reset_samples: int = num(ge=2)
+
+
+@dataclass(frozen=True)
+class SupervisorConfig:
+    """The companion's state machine (issue 6): engage, take-off, landing, touchdown."""
+
+    engage: Literal["auto", "on_guided"]
+    ekf_required_flags: int = num(ge=0, le=65535)
+    healthy_timeout_s: float = num(gt=0)
+    arm_retry_s: float = num(gt=0)
+    takeoff_timeout_s: float = num(gt=0)
+    takeoff_reached_fraction: float = num(gt=0, le=1)
+    airborne_altitude_m: float = num(gt=0)
+    touchdown_altitude_m: float = num(gt=0)
+    touchdown_speed_m_s: float = num(gt=0)
+    touchdown_hold_s: float = num(ge=0)
+    disarm_wait_s: float = num(ge=0)
+    disarm_on_touchdown: bool
+    checks: TelemetryChecksConfig
+
+
+@dataclass(frozen=True)
+class HoverMissionConfig:
+    duration_s: float = num(gt=0)
+
+
+@dataclass(frozen=True)
+class CircleMissionConfig:
+    radius_m: float = num(gt=0)
+    period_s: float = num(gt=0)
+    duration_s: float = num(gt=0)
+    direction: float = num(ge=-1, le=1)
+
+
+@dataclass(frozen=True)
+class Figure8MissionConfig:
+    size_m: float = num(gt=0)
+    period_s: float = num(gt=0)
+    duration_s: float = num(gt=0)
+
+
+@dataclass(frozen=True)
+class LineMissionConfig:
+    offset_ned_m: tuple[float, float, float] = num()
+    speed_m_s: float = num(gt=0)
+    hold_s: float = num(ge=0)
+
+
+@dataclass(frozen=True)
+class MissionConfig:
+    """What the companion flies once engaged (issue 6 missions, trajectory.py)."""
+
+    name: str
+    altitude_m: float = num(gt=0, le=120)
+    hover: HoverMissionConfig
+    circle: CircleMissionConfig
+    figure8: Figure8MissionConfig
+    line: LineMissionConfig
+
+
+@dataclass(frozen=True)
+class LoggingConfig:
+    """Flight logs (issue 6): raw .tlog and the per-cycle CSV table."""
+
+    log_dir: str
+    tlog: bool
+    csv: bool
+    status_period_s: float = num(gt=0)
+
+
+@dataclass(frozen=True)
+class ReplayParamDefaults:
+    """ArduCopter's defaults for the parameters a log may lack (issue 3, replay)."""
+
+    mot_thst_expo: float = num(ge=-1, le=1)
+    mot_spin_min: float = num(ge=0, lt=1)
+    mot_spin_max: float = num(gt=0, le=1)
+    mot_pwm_min: float = num(gt=0)
+    mot_pwm_max: float = num(gt=0)
+    motor_count: int = num(ge=1, le=16)
+    angle_max_deg: float = num(gt=0, lt=90)
+
+
+@dataclass(frozen=True)
+class ReplayConfig:
+    """Wind-force estimates from flight logs (issue 3, ``stwind-companion replay``)."""
+
+    rate_hz: float = num(gt=0, le=1000)
+    max_gap_s: float = num(gt=0)
+    learn_thrust_scale: bool
+    hover_throttle: float = num(ge=0, lt=1)  # 0: the log's own
+    threshold_scaling: Literal["none", "mass", "capacity"]
+    tlog_thrust_source: Literal["auto", "attitude_target", "servo_output_raw", "vfr_hud"]
+    param_defaults: ReplayParamDefaults
+
+
+@dataclass(frozen=True)
 class Config:
     vehicle: VehicleConfig
     controller: ControllerConfig
@@ -251,6 +401,11 @@ class Config:
     thrust_scale: ThrustScaleConfig
     alarm: AlarmConfig
     sim: SimConfig
+    mavlink: MavlinkConfig
+    link: LinkConfig
+    supervisor: SupervisorConfig
+    mission: MissionConfig
+    logging: LoggingConfig
     source_files: tuple[str, ...] = ()
 
 
