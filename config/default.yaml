@@ -111,20 +111,32 @@ sim:                                # the simulated plant (sitl), SPEC 3 and 6
   inner_loop: ardupilot             # ardupilot (SPEC 6 default) | paper-sta
   thrust_expo: 0.65                 # MOT_THST_EXPO of the simulated ESC/motor curve
 
-  attitude:                         # ArduCopter AC_AttitudeControl defaults (reference 8)
+  attitude:                         # ArduCopter AC_AttitudeControl (reference 8), sitl.plant.inner_loop
+    # Shaping and angle loop: ArduCopter's defaults. The rate loops' outputs are normalised
+    # mixer units (1 = full differential authority), so their gains depend on the
+    # airframe: ArduCopter's defaults suit its default 3 kg SITL frame (~200 rad/s^2 of
+    # roll acceleration per unit output); this vehicle has 0.5 F_max sum|lever| / Ixx =
+    # 31.8 rad/s^2 per unit, so the roll/pitch rate gains are the defaults x 6.4, which
+    # keeps the rate-loop crossover at ~27 rad/s. Measured: a 10 deg pitch step reaches
+    # 90 % in 0.31 s with 1.3 % overshoot (real ArduCopter: ~0.37 s; tests/test_plant_inner_loop.py).
     input_tc_s: 0.15                # s, ATC_INPUT_TC
     angle_p: 4.5                    # 1/s, ATC_ANG_RLL/PIT_P
+    yaw_angle_p: 4.5                # 1/s, ATC_ANG_YAW_P
     accel_max_deg_s2: 1100.0        # deg/s^2, ATC_ACCEL_R/P_MAX 110000 cdeg/s^2
-    yaw_accel_max_deg_s2: 270.0     # deg/s^2, ATC_ACCEL_Y_MAX 27000 cdeg/s^2
-    rate_p: 0.135                   # ATC_RAT_RLL/PIT_P, normalised mixer units per rad/s
-    rate_i: 0.135                   # ATC_RAT_RLL/PIT_I
-    rate_d: 0.0036                  # ATC_RAT_RLL/PIT_D
+    # Yaw: this vehicle's yaw authority is weak (Kt/Kf = 0.019 m: 3.8 rad/s^2 = 216 deg/s^2
+    # per unit output), below ArduCopter's 270 deg/s^2 default, which then overshoots a
+    # 10 deg yaw step by ~45 %. 120 deg/s^2 stays inside the authority, and rate P 5 with a
+    # 10 Hz error filter (default 2.5 Hz adds 64 ms of lag) keep the overshoot to ~2 %.
+    yaw_accel_max_deg_s2: 120.0     # deg/s^2 (ATC_ACCEL_Y_MAX default 27000 cdeg/s^2)
+    rate_p: 0.86                    # per rad/s, ATC_RAT_RLL/PIT_P (default 0.135, x 6.4)
+    rate_i: 0.86                    # per rad, ATC_RAT_RLL/PIT_I (default 0.135, x 6.4)
+    rate_d: 0.023                   # per rad/s^2, ATC_RAT_RLL/PIT_D (default 0.0036, x 6.4)
     rate_imax: 0.5                  # ATC_RAT_RLL/PIT_IMAX
-    rate_filter_hz: 20.0            # Hz, ATC_RAT_*_FLTD/FLTT
-    yaw_rate_p: 0.18                # ATC_RAT_YAW_P
-    yaw_rate_i: 0.018               # ATC_RAT_YAW_I
+    rate_filter_hz: 20.0            # Hz, ATC_RAT_*_FLTT/FLTD (target and derivative filters)
+    yaw_rate_p: 5.0                 # per rad/s, ATC_RAT_YAW_P (default 0.18, see above)
+    yaw_rate_i: 0.5                 # per rad, ATC_RAT_YAW_I (default 0.018; kept at P/10)
     yaw_rate_imax: 0.5              # ATC_RAT_YAW_IMAX
-    yaw_rate_filter_hz: 2.5         # Hz, ATC_RAT_YAW_FLTE
+    yaw_rate_filter_hz: 10.0        # Hz, ATC_RAT_YAW_FLTE (default 2.5, see above)
     rate_max_deg_s: 720.0           # deg/s, cap on the target body rate
 
   paper_attitude:                   # paper eqs. 30, 37, Table II (option inner_loop: paper-sta)
@@ -142,6 +154,13 @@ sim:                                # the simulated plant (sitl), SPEC 3 and 6
     # CdA ~ 0.065 m^2. Then 0.2 N <-> 0.6 m/s and 5 N <-> 8.0 m/s of wind.
     linear_n_per_m_s: 0.3
     quadratic_n_per_m2_s2: 0.04
+
+  turbulence:                       # Dryden gusts (sitl.plant.wind.DrydenTurbulence)
+    # V in the Dryden filters is the airspeed, floored here: at hover the frozen-
+    # turbulence assumption fails and V -> 0 would make the gusts static (SPEC 3: ~1 m/s).
+    min_airspeed_m_s: 1.0           # m/s
+    # MIL-F-8785C's low-altitude form holds from 10 ft; below it the scales of 10 ft are used.
+    min_altitude_m: 3.048           # m (10 ft)
 
   noise:                            # EKF-like state estimate = truth + these (when on)
     position_std_m: 0.01            # m, white

@@ -181,6 +181,7 @@ class ArduAttitudeGains:
 
     input_tc_s: float = num(ge=0)
     angle_p: float = num(gt=0)
+    yaw_angle_p: float = num(gt=0)
     accel_max_deg_s2: float = num(gt=0)
     yaw_accel_max_deg_s2: float = num(gt=0)
     rate_p: float = num(ge=0)
@@ -217,6 +218,14 @@ class DragConfig:
 
 
 @dataclass(frozen=True)
+class TurbulenceConfig:
+    """Floors of the Dryden model for a hovering vehicle (SPEC 3, MIL-F-8785C low altitude)."""
+
+    min_airspeed_m_s: float = num(gt=0)
+    min_altitude_m: float = num(gt=0)
+
+
+@dataclass(frozen=True)
 class NoiseConfig:
     """What the EKF-like state estimate adds to the truth (SPEC 3, sensors)."""
 
@@ -239,6 +248,7 @@ class SimConfig:
     attitude: ArduAttitudeGains
     paper_attitude: PaperAttitudeGains
     drag: DragConfig
+    turbulence: TurbulenceConfig
     noise: NoiseConfig
     seed: int = num(ge=0)
 

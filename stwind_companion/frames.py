@@ -223,3 +223,53 @@ def wind_from_direction_to_force_direction(from_deg: float) -> tuple[float, floa
     """
     to = math.radians(from_deg + 180.0)
     return math.cos(to), math.sin(to)
+
+
+# --- quaternion helpers on plain floats (the simulator's 400 Hz inner loop) -------------
+
+def quaternion_conjugate(q: Sequence[float]) -> tuple[float, float, float, float]:
+    """Inverse of a unit quaternion (w, x, y, z)."""
+    w, x, y, z = q
+    return (w, -x, -y, -z)
+
+
+def rotation_vector_from_quaternion(q: Sequence[float]) -> tuple[float, float, float]:
+    """Unit quaternion -> rotation vector (axis * angle, rad), angle in [0, pi].
+
+    The shortest rotation: q and -q give the same vector (ArduPilot's to_axis_angle with
+    its wrap_PI).
+    """
+    w, x, y, z = q
+    if w < 0.0:
+        w, x, y, z = -w, -x, -y, -z
+    s = math.sqrt(x * x + y * y + z * z)
+    if s == 0.0:
+        return (0.0, 0.0, 0.0)
+    k = 2.0 * math.atan2(s, w) / s
+    return (k * x, k * y, k * z)
+
+
+def quaternion_from_rotation_vector(v: Sequence[float]) -> tuple[float, float, float, float]:
+    """Rotation vector (axis * angle, rad) -> unit quaternion (w, x, y, z)."""
+    vx, vy, vz = v
+    angle = math.sqrt(vx * vx + vy * vy + vz * vz)
+    if angle == 0.0:
+        return (1.0, 0.0, 0.0, 0.0)
+    k = math.sin(0.5 * angle) / angle
+    return (math.cos(0.5 * angle), k * vx, k * vy, k * vz)
+
+
+def rotate_vector(q: Sequence[float], v: Sequence[float]) -> tuple[float, float, float]:
+    """q (x) (0, v) (x) q*: the vector v of q's source frame expressed in its target frame
+    (body -> NED for an attitude quaternion)."""
+    w, x, y, z = q
+    vx, vy, vz = v
+    # v + 2 w (u x v) + 2 u x (u x v), u = (x, y, z)
+    cx = y * vz - z * vy
+    cy = z * vx - x * vz
+    cz = x * vy - y * vx
+    return (
+        vx + 2.0 * (w * cx + y * cz - z * cy),
+        vy + 2.0 * (w * cy + z * cx - x * cz),
+        vz + 2.0 * (w * cz + x * cy - y * cx),
+    )

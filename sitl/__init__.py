@@ -1,0 +1,6 @@
+"""The simulated vehicle (``sitl.plant``) and the fake ArduCopter around it.
+
+``sitl`` may use ``stwind_companion.frames``, ``.config`` and ``.control`` but nothing of
+the companion app (``stwind_companion.app``, ``.mavlink``, ``.simulation``, ``cli``):
+dependencies point one way (SPEC 1, issue 2).
+"""

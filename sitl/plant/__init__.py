@@ -1,0 +1,44 @@
+"""6-DOF quadrotor plant (SPEC 3) with the autopilot's inner loop (SPEC 6).
+
+One job per module: :mod:`.rigid_body` (dynamics, ground), :mod:`.motors` (rotors,
+mixer, ESC curve), :mod:`.wind` (force profiles, Dryden, drag), :mod:`.sensors` (the
+EKF-like estimate), :mod:`.inner_loop` (attitude controllers), and the facade
+:class:`SimulatedQuadrotor` in :mod:`.quadrotor`.
+"""
+
+from sitl.plant.quadrotor import SimulatedQuadrotor, TruthState
+from sitl.plant.sensors import EstimatedState
+from sitl.plant.wind import (
+    AdjustableForce,
+    AirVelocityWind,
+    ConstantForce,
+    DragModel,
+    DrydenTurbulence,
+    ForceWind,
+    OneMinusCosineGust,
+    RampForce,
+    SinusoidForce,
+    StepForce,
+    SumForce,
+    WindModel,
+    make_dryden,
+)
+
+__all__ = [
+    "AdjustableForce",
+    "AirVelocityWind",
+    "ConstantForce",
+    "DragModel",
+    "DrydenTurbulence",
+    "EstimatedState",
+    "ForceWind",
+    "OneMinusCosineGust",
+    "RampForce",
+    "SimulatedQuadrotor",
+    "SinusoidForce",
+    "StepForce",
+    "SumForce",
+    "TruthState",
+    "WindModel",
+    "make_dryden",
+]

@@ -1,0 +1,250 @@
+"""Rotors, mixer and ESC thrust curve of the simulated quadrotor (SPEC 3, SPEC 4.5).
+
+Geometry and sign conventions (body frame FRD: x forward, y right, z down)
+--------------------------------------------------------------------------
+A rotor at body position (x_i, y_i) pushing with thrust F_i along -z produces the torque
+r x F = (-y_i F_i, x_i F_i, 0), and its reaction (drag) torque on the body is
+s_i (Kt/Kf) F_i about +z, where s_i = +1 for a propeller spinning counter-clockwise seen
+from above (its drag torque turns the body clockwise seen from above, i.e. positive FRD
+yaw, nose to the right) and s_i = -1 for a clockwise one.
+
+Positive FRD torques: roll = right wing down, pitch = nose up, yaw = nose right.
+
+``plus`` (paper Fig. 1, SPEC 3), arm length l::
+
+            3 (front, CCW)
+    4 (left, CW)      2 (right, CW)
+            1 (rear, CCW)
+
+    T = F1 + F2 + F3 + F4
+    tau_phi   = (F4 - F2) l          more thrust on the left rotor rolls right wing down
+    tau_theta = (F3 - F1) l          more thrust on the front rotor pitches nose up
+    tau_psi   = (tau1 + tau3) - (tau2 + tau4)
+
+These are exactly the SPEC's formulas read in FRD: they fix rotor 3 at the front,
+1 at the rear, 2 on the right and 4 on the left, and 1/3 spinning CCW (seen from above).
+
+``x`` (ArduCopter QUAD/X numbering), rotors at 45 deg, lever arm l/sqrt(2)::
+
+    3 (front-left, CW)     1 (front-right, CCW)
+    2 (rear-left, CCW)     4 (rear-right, CW)
+
+ESC curve and its linearisation
+-------------------------------
+A motor command ("actuator", like ArduCopter's PWM fraction) a in [0, 1] makes the rotor
+settle at the thrust fraction f = (1 - e) a + e a^2 of its maximum thrust, e =
+MOT_THST_EXPO (``sim.thrust_expo``). The autopilot undoes that curve with ArduCopter's
+``apply_thrust_curve`` inverse, a = ((e - 1) + sqrt((1 - e)^2 + 4 e f)) / (2 e), so the
+thrust produced is proportional to the value commanded (SPEC 4.5). ArduCopter's
+MOT_SPIN_MIN/MAX are not modelled: a spans the rotor's whole range [w_min, w_max].
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from stwind_companion.config import VehicleConfig
+
+# (x / l, y / l, spin s_i) per rotor, in motor-number order 1..4 (see module docstring).
+_SQRT_HALF = math.sqrt(0.5)
+FRAME_LAYOUTS: dict[str, tuple[tuple[float, float, float], ...]] = {
+    "plus": ((-1.0, 0.0, 1.0), (0.0, 1.0, -1.0), (1.0, 0.0, 1.0), (0.0, -1.0, -1.0)),
+    "x": (
+        (_SQRT_HALF, _SQRT_HALF, 1.0),
+        (-_SQRT_HALF, -_SQRT_HALF, 1.0),
+        (_SQRT_HALF, -_SQRT_HALF, -1.0),
+        (-_SQRT_HALF, _SQRT_HALF, -1.0),
+    ),
+}
+
+
+class ThrustCurve:
+    """ESC/motor thrust curve f(a) = (1 - e) a + e a^2 and ArduCopter's inverse of it."""
+
+    __slots__ = ("expo", "_one_minus_e", "_sq_one_minus_e", "_four_e", "_two_e")
+
+    def __init__(self, expo: float):
+        if not 0.0 <= expo < 1.0:
+            raise ValueError(f"thrust expo must be in [0, 1), got {expo}")
+        self.expo = float(expo)
+        self._one_minus_e = 1.0 - self.expo
+        self._sq_one_minus_e = self._one_minus_e**2
+        self._four_e = 4.0 * self.expo
+        self._two_e = 2.0 * self.expo
+
+    def thrust_fraction(self, actuator: float) -> float:
+        """ESC side: actuator a in [0, 1] (clamped) -> steady thrust fraction of the maximum."""
+        a = 0.0 if actuator < 0.0 else (1.0 if actuator > 1.0 else actuator)
+        return self._one_minus_e * a + self.expo * a * a
+
+    def actuator(self, thrust_fraction: float) -> float:
+        """Autopilot side (``apply_thrust_curve``): thrust fraction in [0, 1] (clamped) -> a."""
+        f = 0.0 if thrust_fraction < 0.0 else (1.0 if thrust_fraction > 1.0 else thrust_fraction)
+        if self._two_e == 0.0:
+            return f
+        return (math.sqrt(self._sq_one_minus_e + self._four_e * f) - self._one_minus_e) / self._two_e
+
+
+@dataclass(frozen=True, slots=True)
+class MixerLimits:
+    """Which demands the last :meth:`Mixer.motor_thrusts` call could not meet (for anti-windup)."""
+
+    roll_pitch: bool = False
+    yaw: bool = False
+    throttle_lower: bool = False
+    throttle_upper: bool = False
+
+
+NO_LIMITS = MixerLimits()
+
+
+class Mixer:
+    """Collective thrust + body torques <-> per-rotor thrusts for the ``plus`` or ``x`` frame.
+
+    Forward (:meth:`wrench`): the SPEC 3 formulas. Inverse (:meth:`motor_thrusts`): the
+    exact matrix inverse when the demand is feasible; otherwise, like ArduCopter's
+    ``AP_MotorsMatrix::output_armed_stabilizing``, roll/pitch keep priority over yaw and
+    both over the collective: roll/pitch are scaled down only if they alone do not fit
+    in the rotors' thrust span, yaw is then cut to the headroom left, and the collective
+    is shifted last so every rotor stays within [F_min, F_max].
+    """
+
+    def __init__(self, vehicle: VehicleConfig):
+        layout = FRAME_LAYOUTS[vehicle.frame]
+        arm = vehicle.arm_length_m
+        self.torque_ratio_m = vehicle.torque_coefficient_n_m_s2 / vehicle.thrust_coefficient_n_s2
+        self.positions_m = tuple((x * arm, y * arm) for x, y, _ in layout)
+        self.spins = tuple(s for _, _, s in layout)
+        self.motor_thrust_max_n = vehicle.thrust_coefficient_n_s2 * vehicle.max_rotor_speed_rad_s**2
+        self.motor_thrust_min_n = vehicle.thrust_coefficient_n_s2 * vehicle.min_rotor_speed_rad_s**2
+        self.max_thrust_n = 4.0 * self.motor_thrust_max_n
+        # Rows T, tau_x, tau_y, tau_z per rotor thrust (see module docstring).
+        matrix = np.array(
+            [
+                [1.0] * 4,
+                [-y for _, y in self.positions_m],
+                [x for x, _ in self.positions_m],
+                [s * self.torque_ratio_m for s in self.spins],
+            ]
+        )
+        inverse = np.linalg.inv(matrix)
+        if not np.allclose(inverse[:, 0], 0.25):
+            raise ValueError("mixer: the collective must split evenly over the four rotors")  # both layouts do
+        self._rows = tuple(tuple(float(v) for v in row) for row in matrix)
+        self._roll_col = tuple(float(v) for v in inverse[:, 1])
+        self._pitch_col = tuple(float(v) for v in inverse[:, 2])
+        self._yaw_col = tuple(float(v) for v in inverse[:, 3])
+        # ArduCopter's normalised mixer: an input of 1 moves each rotor by up to half of
+        # its thrust range, so full authority is 0.5 F_max times the sum of the levers.
+        half = 0.5 * self.motor_thrust_max_n
+        self.max_torque_n_m = (
+            half * sum(abs(y) for _, y in self.positions_m),
+            half * sum(abs(x) for x, _ in self.positions_m),
+            half * 4.0 * self.torque_ratio_m,
+        )
+        self.limits = NO_LIMITS
+
+    def wrench(self, thrusts_n) -> tuple[float, float, float, float]:
+        """Per-rotor thrusts (N) -> (T, tau_x, tau_y, tau_z) in N and N m, FRD."""
+        f1, f2, f3, f4 = thrusts_n
+        r0, r1, r2, r3 = self._rows
+        return (
+            f1 + f2 + f3 + f4,
+            r1[0] * f1 + r1[1] * f2 + r1[2] * f3 + r1[3] * f4,
+            r2[0] * f1 + r2[1] * f2 + r2[2] * f3 + r2[3] * f4,
+            r3[0] * f1 + r3[1] * f2 + r3[2] * f3 + r3[3] * f4,
+        )
+
+    def motor_thrusts(self, thrust_n: float, tau_x: float, tau_y: float, tau_z: float) -> tuple[float, float, float, float]:
+        """Desired (T, torques) -> per-rotor thrusts in [F_min, F_max], with ArduCopter's priorities.
+
+        Sets :attr:`limits` to say which demands were cut (read by the rate loops' anti-windup).
+        """
+        rc, pc, yc = self._roll_col, self._pitch_col, self._yaw_col
+        lo, hi = self.motor_thrust_min_n, self.motor_thrust_max_n
+        c = 0.25 * thrust_n
+        rp = (rc[0] * tau_x + pc[0] * tau_y, rc[1] * tau_x + pc[1] * tau_y, rc[2] * tau_x + pc[2] * tau_y, rc[3] * tau_x + pc[3] * tau_y)
+        yw = (yc[0] * tau_z, yc[1] * tau_z, yc[2] * tau_z, yc[3] * tau_z)
+        d = (rp[0] + yw[0], rp[1] + yw[1], rp[2] + yw[2], rp[3] + yw[3])
+        d_min, d_max = min(d), max(d)
+        if lo <= c + d_min and c + d_max <= hi:  # feasible: the exact inverse
+            self.limits = NO_LIMITS
+            return (c + d[0], c + d[1], c + d[2], c + d[3])
+        return self._saturate(c, rp, yw)
+
+    def _saturate(self, c: float, rp: tuple, yw: tuple) -> tuple[float, float, float, float]:
+        lo, hi = self.motor_thrust_min_n, self.motor_thrust_max_n
+        span = hi - lo
+        rp_range = max(rp) - min(rp)
+        limit_rp = rp_range > span
+        if limit_rp:
+            scale = span / rp_range
+            rp = tuple(v * scale for v in rp)
+            k = 0.0
+        else:
+            # Largest yaw fraction k in [0, 1] with range(rp + k yw) <= span: for every
+            # pair of rotors the spread (rp_i - rp_j) + k (yw_i - yw_j) must fit.
+            k = 1.0
+            for i in range(4):
+                for j in range(4):
+                    dy = yw[i] - yw[j]
+                    if dy > 0.0:
+                        k = min(k, (span - (rp[i] - rp[j])) / dy)
+            k = max(k, 0.0)
+        d = tuple(r + k * y for r, y in zip(rp, yw))
+        c_low, c_high = lo - min(d), hi - max(d)
+        c_used = min(max(c, c_low), c_high)
+        self.limits = MixerLimits(
+            roll_pitch=limit_rp,
+            yaw=k < 1.0 and any(y != 0.0 for y in yw),
+            throttle_lower=c_used > c,
+            throttle_upper=c_used < c,
+        )
+        return tuple(c_used + v for v in d)  # type: ignore[return-value]
+
+
+class Motors:
+    """Four rotors: ESC curve, first-order speed lag (exact), saturation, F = Kf w^2.
+
+    The speed follows w' = (w_cmd - w) / tau_m, integrated exactly over a step with the
+    command held: w <- w_cmd + (w - w_cmd) exp(-dt / tau_m) (SPEC 3). The command is the
+    speed whose steady thrust is the ESC curve's fraction of the maximum, clamped to
+    [w_min, w_max].
+    """
+
+    __slots__ = ("speeds_rad_s", "_decay", "_w_max", "_w_min", "_kf", "_curve")
+
+    def __init__(self, vehicle: VehicleConfig, curve: ThrustCurve, dt: float, initial_speed_rad_s: float):
+        self._decay = math.exp(-dt / vehicle.motor_time_constant_s)
+        self._w_max = vehicle.max_rotor_speed_rad_s
+        self._w_min = vehicle.min_rotor_speed_rad_s
+        self._kf = vehicle.thrust_coefficient_n_s2
+        self._curve = curve
+        w0 = min(max(float(initial_speed_rad_s), self._w_min), self._w_max)
+        self.speeds_rad_s = (w0, w0, w0, w0)
+
+    def commanded_speed(self, actuator: float) -> float:
+        """Steady rotor speed (rad/s) an actuator value settles at."""
+        w = self._w_max * math.sqrt(self._curve.thrust_fraction(actuator))
+        return w if w > self._w_min else self._w_min
+
+    def step(self, actuators) -> None:
+        """Advance the rotor speeds over one step with the actuator values held."""
+        k = self._decay
+        cmd = self.commanded_speed
+        self.speeds_rad_s = tuple(wc + (w - wc) * k for w, wc in zip(self.speeds_rad_s, map(cmd, actuators)))  # type: ignore[assignment]
+
+    def spin_down(self) -> None:
+        """One step with the motors disarmed: each rotor coasts toward rest with the same lag."""
+        k = self._decay
+        w1, w2, w3, w4 = self.speeds_rad_s
+        self.speeds_rad_s = (w1 * k, w2 * k, w3 * k, w4 * k)
+
+    @property
+    def thrusts_n(self) -> tuple[float, float, float, float]:
+        kf = self._kf
+        w1, w2, w3, w4 = self.speeds_rad_s
+        return (kf * w1 * w1, kf * w2 * w2, kf * w3 * w3, kf * w4 * w4)

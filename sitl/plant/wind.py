@@ -1,0 +1,398 @@
+"""Wind for the simulated quadrotor, as a force or as an air velocity (SPEC 3).
+
+Force profiles (what the paper does): tiny objects with ``force_n(t) -> (fx, fy, fz)``
+in N, NED, the direction being where the force pushes. :class:`ConstantForce`,
+:class:`StepForce`, :class:`RampForce`, :class:`OneMinusCosineGust`,
+:class:`SinusoidForce`, :class:`AdjustableForce` (set live) and :class:`SumForce`.
+
+Air velocity (realistic): a mean wind vector plus :class:`DrydenTurbulence`
+(MIL-F-8785C, low altitude), turned into a force on the air-relative velocity by
+:class:`DragModel`, F = -(c1 + c2 |v_air|) v_air with v_air = v_vehicle - v_wind.
+
+The plant sees one interface, :class:`WindModel`: ``update(t, dt, position_ned,
+velocity_ned)`` once per physics step returns the force (N, NED) acting over that step;
+afterwards ``force_n`` (the true external force, for scoring the observer),
+``wind_velocity_ned`` (where the air moves, m/s, NED; for a WIND message) and
+``air_velocity_ned`` (the vehicle's velocity relative to the air) can be read.
+:class:`ForceWind` wraps a force profile, :class:`AirVelocityWind` the mean wind and
+turbulence; its mean wind and turbulence can be changed in flight (SIM_WIND_*).
+Randomness comes only from a seeded ``numpy.random.Generator``.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Protocol
+
+import numpy as np
+
+from stwind_companion import frames
+from stwind_companion.config import DragConfig
+
+Vec3 = tuple[float, float, float]
+ZERO: Vec3 = (0.0, 0.0, 0.0)
+FEET_PER_METRE = 1.0 / 0.3048
+
+
+def _vec3(v, name: str) -> Vec3:
+    out = tuple(float(c) for c in v)
+    if len(out) != 3 or not all(math.isfinite(c) for c in out):
+        raise ValueError(f"{name} must be 3 finite numbers, got {v!r}")
+    return out  # type: ignore[return-value]
+
+
+def _scaled(v: Vec3, k: float) -> Vec3:
+    return (v[0] * k, v[1] * k, v[2] * k)
+
+
+# --- force profiles ---------------------------------------------------------------------
+
+
+class ForceProfile(Protocol):
+    def force_n(self, t: float) -> Vec3: ...
+
+
+class ConstantForce:
+    """F(t) = F."""
+
+    __slots__ = ("force",)
+
+    def __init__(self, force_ned):
+        self.force = _vec3(force_ned, "force")
+
+    def force_n(self, t: float) -> Vec3:
+        return self.force
+
+
+class StepForce:
+    """F(t) = 0 before ``start_s``, F from then on."""
+
+    __slots__ = ("force", "start_s")
+
+    def __init__(self, force_ned, start_s: float):
+        self.force = _vec3(force_ned, "force")
+        self.start_s = float(start_s)
+
+    def force_n(self, t: float) -> Vec3:
+        return self.force if t >= self.start_s else ZERO
+
+
+class RampForce:
+    """0 before ``start_s``, rising linearly to F over ``duration_s``, then F."""
+
+    __slots__ = ("force", "start_s", "duration_s")
+
+    def __init__(self, force_ned, start_s: float, duration_s: float):
+        if not duration_s > 0.0:
+            raise ValueError(f"ramp duration must be > 0 s, got {duration_s}")
+        self.force = _vec3(force_ned, "force")
+        self.start_s = float(start_s)
+        self.duration_s = float(duration_s)
+
+    def force_n(self, t: float) -> Vec3:
+        x = (t - self.start_s) / self.duration_s
+        if x <= 0.0:
+            return ZERO
+        return self.force if x >= 1.0 else _scaled(self.force, x)
+
+
+class OneMinusCosineGust:
+    """The full "1-cosine" pulse: F(t) = F/2 (1 - cos(2 pi (t - t0) / T)) on [t0, t0 + T], else 0.
+
+    It rises smoothly to the peak F at t0 + T/2 and returns to zero at t0 + T (the gust
+    form of load studies; the MIL-F-8785C ramp-and-hold form "ramps up to V_m and stays",
+    control_anchors 6, is not this class).
+    """
+
+    __slots__ = ("peak", "start_s", "duration_s")
+
+    def __init__(self, peak_force_ned, start_s: float, duration_s: float):
+        if not duration_s > 0.0:
+            raise ValueError(f"gust duration must be > 0 s, got {duration_s}")
+        self.peak = _vec3(peak_force_ned, "peak force")
+        self.start_s = float(start_s)
+        self.duration_s = float(duration_s)
+
+    def force_n(self, t: float) -> Vec3:
+        x = (t - self.start_s) / self.duration_s
+        if x <= 0.0 or x >= 1.0:
+            return ZERO
+        return _scaled(self.peak, 0.5 * (1.0 - math.cos(2.0 * math.pi * x)))
+
+
+class SinusoidForce:
+    """F(t) = offset + amplitude sin(2 pi f t + phase), per NED axis."""
+
+    __slots__ = ("amplitude", "frequency_hz", "phase_rad", "offset")
+
+    def __init__(self, amplitude_ned, frequency_hz: float, phase_rad: float = 0.0, offset_ned=ZERO):
+        self.amplitude = _vec3(amplitude_ned, "amplitude")
+        self.offset = _vec3(offset_ned, "offset")
+        self.frequency_hz = float(frequency_hz)
+        self.phase_rad = float(phase_rad)
+
+    def force_n(self, t: float) -> Vec3:
+        s = math.sin(2.0 * math.pi * self.frequency_hz * t + self.phase_rad)
+        a, o = self.amplitude, self.offset
+        return (o[0] + a[0] * s, o[1] + a[1] * s, o[2] + a[2] * s)
+
+
+class SumForce:
+    """The sum of several profiles."""
+
+    __slots__ = ("parts",)
+
+    def __init__(self, *parts: ForceProfile):
+        self.parts = tuple(parts)
+
+    def force_n(self, t: float) -> Vec3:
+        fx = fy = fz = 0.0
+        for part in self.parts:
+            x, y, z = part.force_n(t)
+            fx, fy, fz = fx + x, fy + y, fz + z
+        return (fx, fy, fz)
+
+
+class AdjustableForce:
+    """A force set live (e.g. by a parameter), reached through a linear ramp of ``ramp_s``."""
+
+    __slots__ = ("_from", "_to", "_t0", "_ramp_s")
+
+    def __init__(self, force_ned=ZERO):
+        self._from = self._to = _vec3(force_ned, "force")
+        self._t0 = 0.0
+        self._ramp_s = 0.0
+
+    def set(self, force_ned, t: float, ramp_s: float = 0.0) -> None:
+        """From time ``t`` move from the force acting then to ``force_ned`` over ``ramp_s``."""
+        self._from = self.force_n(t)
+        self._to = _vec3(force_ned, "force")
+        self._t0 = float(t)
+        self._ramp_s = max(0.0, float(ramp_s))
+
+    def force_n(self, t: float) -> Vec3:
+        x = 1.0 if self._ramp_s == 0.0 else (t - self._t0) / self._ramp_s
+        if x >= 1.0:
+            return self._to
+        x = max(x, 0.0)
+        a, b = self._from, self._to
+        return (a[0] + (b[0] - a[0]) * x, a[1] + (b[1] - a[1]) * x, a[2] + (b[2] - a[2]) * x)
+
+
+# --- drag and turbulence ----------------------------------------------------------------
+
+
+class DragModel:
+    """F = -(c1 + c2 |v_air|) v_air (N, NED): linear rotor drag plus quadratic body drag."""
+
+    __slots__ = ("linear", "quadratic")
+
+    def __init__(self, linear_n_per_m_s: float, quadratic_n_per_m2_s2: float):
+        if linear_n_per_m_s < 0.0 or quadratic_n_per_m2_s2 < 0.0:
+            raise ValueError("drag coefficients must be >= 0")
+        self.linear = float(linear_n_per_m_s)
+        self.quadratic = float(quadratic_n_per_m2_s2)
+
+    @classmethod
+    def from_config(cls, drag: DragConfig) -> "DragModel":
+        return cls(drag.linear_n_per_m_s, drag.quadratic_n_per_m2_s2)
+
+    def force_n(self, air_velocity_ned: Vec3) -> Vec3:
+        ax, ay, az = air_velocity_ned
+        k = -(self.linear + self.quadratic * math.sqrt(ax * ax + ay * ay + az * az))
+        return (k * ax, k * ay, k * az)
+
+    def wind_speed_for_force(self, force_n: float) -> float:
+        """Wind speed (m/s) whose drag on a vehicle at rest is ``force_n`` (N)."""
+        f = abs(float(force_n))
+        if self.quadratic == 0.0:
+            return f / self.linear if self.linear > 0.0 else math.inf
+        c1, c2 = self.linear, self.quadratic
+        return (-c1 + math.sqrt(c1 * c1 + 4.0 * c2 * f)) / (2.0 * c2)
+
+
+class DrydenTurbulence:
+    """MIL-F-8785C low-altitude Dryden gusts (SPEC 3), in the mean-wind axes.
+
+    With h in ft (floored at ``min_altitude_m``, the model's 10 ft lower bound):
+    L_w = h, L_u = L_v = h / (0.177 + 0.000823 h)^1.2; sigma_w = 0.1 W20,
+    sigma_u = sigma_v = sigma_w / (0.177 + 0.000823 h)^0.4, and the shaping filters
+
+        H_u = sigma_u sqrt(2 L_u / (pi V)) / (1 + (L_u/V) s)
+        H_v = sigma_v sqrt(L_v / (pi V)) (1 + sqrt(3) (L_v/V) s) / (1 + (L_v/V) s)^2   (w alike)
+
+    with V the airspeed floored at ``min_airspeed_m_s`` (the frozen-turbulence assumption
+    fails at hover; control_anchors 6). With these forms, two-sided white noise of PSD pi
+    gives an output of standard deviation exactly sigma, so the discrete filters are
+    driven by samples N(0, pi/dt). Discretisation: exact for a noise sample held over the
+    step. H_v is split as K (sqrt(3)/(1 + tau s) + (1 - sqrt(3))/(1 + tau s)^2), two
+    cascaded lags x1, x2 whose exact zero-order-hold step is
+    x1 <- a x1 + (1 - a) n, x2 <- a x2 + (dt/tau) a x1 + (1 - a - (dt/tau) a) n, a = e^(-dt/tau).
+    The coefficients are recomputed every step (tau follows V and h), so a changing
+    airspeed keeps the variance right. u is along the mean wind (north when calm), v to
+    its right, w down.
+    """
+
+    def __init__(self, w20_m_s: float, rng: np.random.Generator, min_airspeed_m_s: float, min_altitude_m: float):
+        if w20_m_s < 0.0 or min_airspeed_m_s <= 0.0 or min_altitude_m <= 0.0:
+            raise ValueError("Dryden: need W20 >= 0 and positive airspeed and altitude floors")
+        self.w20_m_s = float(w20_m_s)
+        self.min_airspeed_m_s = float(min_airspeed_m_s)
+        self.min_altitude_m = float(min_altitude_m)
+        self._rng = rng
+        self._noise: list[list[float]] = []
+        self._x_u = 0.0
+        self._v1 = self._v2 = self._w1 = self._w2 = 0.0
+        self.velocity_uvw = ZERO
+
+    def scales(self, altitude_m: float) -> tuple[float, float, float, float]:
+        """(L_u, L_w, sigma_u, sigma_w) in m and m/s at this altitude (floored)."""
+        h_ft = max(altitude_m, self.min_altitude_m) * FEET_PER_METRE
+        base = 0.177 + 0.000823 * h_ft
+        l_u = h_ft / base**1.2 / FEET_PER_METRE
+        l_w = h_ft / FEET_PER_METRE
+        sigma_w = 0.1 * self.w20_m_s
+        return l_u, l_w, sigma_w / base**0.4, sigma_w
+
+    def _normals(self) -> list[float]:
+        if not self._noise:
+            # Blocks of samples: one Generator call per 4096 steps keeps the hot path cheap.
+            self._noise = self._rng.standard_normal((4096, 3)).tolist()
+            self._noise.reverse()
+        return self._noise.pop()
+
+    def update(self, dt: float, altitude_m: float, airspeed_m_s: float) -> Vec3:
+        """One step; returns the gust velocity (u, v, w) in m/s."""
+        if self.w20_m_s == 0.0:
+            self.velocity_uvw = ZERO
+            return ZERO
+        v_air = max(airspeed_m_s, self.min_airspeed_m_s)
+        l_u, l_w, sigma_u, sigma_w = self.scales(altitude_m)
+        nu, nv, nw = self._normals()
+        drive = math.sqrt(math.pi / dt)  # N(0, pi/dt) from N(0, 1)
+        # u: first-order lag, gain sigma_u sqrt(2 L_u / (pi V)).
+        tau_u = l_u / v_air
+        a = math.exp(-dt / tau_u)
+        self._x_u = a * self._x_u + (1.0 - a) * drive * nu
+        u = sigma_u * math.sqrt(2.0 * l_u / (math.pi * v_air)) * self._x_u
+        # v and w: the second-order form (L_v = L_u).
+        v, self._v1, self._v2 = self._second_order(self._v1, self._v2, dt, tau_u, drive * nv)
+        w, self._w1, self._w2 = self._second_order(self._w1, self._w2, dt, l_w / v_air, drive * nw)
+        v *= sigma_u * math.sqrt(l_u / (math.pi * v_air))
+        w *= sigma_w * math.sqrt(l_w / (math.pi * v_air))
+        self.velocity_uvw = (u, v, w)
+        return self.velocity_uvw
+
+    @staticmethod
+    def _second_order(x1: float, x2: float, dt: float, tau: float, n: float) -> tuple[float, float, float]:
+        """(unit-gain output, x1, x2) of (1 + sqrt(3) tau s)/(1 + tau s)^2 after one ZOH step."""
+        r = dt / tau
+        a = math.exp(-r)
+        x2 = a * x2 + r * a * x1 + (1.0 - a - r * a) * n
+        x1 = a * x1 + (1.0 - a) * n
+        return _SQRT3 * x1 + (1.0 - _SQRT3) * x2, x1, x2
+
+
+_SQRT3 = math.sqrt(3.0)
+
+
+# --- the plant's interface --------------------------------------------------------------
+
+
+class WindModel(Protocol):
+    """What the plant calls once per physics step (see the module docstring)."""
+
+    force_n: Vec3
+    wind_velocity_ned: Vec3
+    air_velocity_ned: Vec3
+
+    def update(self, t: float, dt: float, position_ned: Vec3, velocity_ned: Vec3) -> Vec3: ...
+
+
+class ForceWind:
+    """Wind given directly as a force (the paper's model): F_wind = profile(t), no drag.
+
+    ``drag`` (optional) only names the equivalent wind: the speed whose drag on a
+    vehicle at rest would be this force, reported as ``wind_velocity_ned`` along the
+    force's horizontal direction.
+    """
+
+    def __init__(self, profile: ForceProfile, drag: DragModel | None = None):
+        self.profile = profile
+        self.drag = drag
+        self.force_n: Vec3 = ZERO
+        self.wind_velocity_ned: Vec3 = ZERO
+        self.air_velocity_ned: Vec3 = ZERO
+
+    def update(self, t: float, dt: float, position_ned: Vec3, velocity_ned: Vec3) -> Vec3:
+        f = self.profile.force_n(t)
+        self.force_n = f
+        self.air_velocity_ned = velocity_ned
+        if self.drag is not None:
+            horizontal = math.hypot(f[0], f[1])
+            if horizontal > 0.0:
+                k = self.drag.wind_speed_for_force(horizontal) / horizontal
+                self.wind_velocity_ned = (k * f[0], k * f[1], 0.0)
+                vx, vy, vz = velocity_ned
+                self.air_velocity_ned = (vx - k * f[0], vy - k * f[1], vz)
+            else:
+                self.wind_velocity_ned = ZERO
+        return f
+
+
+class AirVelocityWind:
+    """Mean wind + optional Dryden turbulence through a drag model (SPEC 3).
+
+    The mean wind can be changed in flight (:meth:`set_mean_wind`, like SIM_WIND_SPD/DIR);
+    changes are approached with a first-order filter of ``mean_time_constant_s`` (0 =
+    at once), as ArduPilot's SITL smooths SIM_WIND_* changes. The turbulence intensity
+    W20 is :attr:`turbulence` ``.w20_m_s`` (0 = none), also settable live.
+    """
+
+    def __init__(self, mean_wind_ned, drag: DragModel, turbulence: DrydenTurbulence | None = None,
+                 mean_time_constant_s: float = 0.0):
+        self.drag = drag
+        self.turbulence = turbulence
+        self.mean_wind_ned: Vec3 = _vec3(mean_wind_ned, "mean wind")
+        self._mean_target: Vec3 = self.mean_wind_ned
+        self.mean_time_constant_s = max(0.0, float(mean_time_constant_s))
+        self.force_n: Vec3 = ZERO
+        self.wind_velocity_ned: Vec3 = self.mean_wind_ned
+        self.air_velocity_ned: Vec3 = ZERO
+
+    def set_mean_wind(self, speed_m_s: float, from_direction_deg: float, vertical_deg: float = 0.0) -> None:
+        """Wind of ``speed_m_s`` blowing FROM ``from_direction_deg`` (true, like SIM_WIND_DIR);
+        ``vertical_deg`` > 0 tilts it upward (SIM_WIND_DIR_Z)."""
+        if not (math.isfinite(speed_m_s) and math.isfinite(from_direction_deg) and math.isfinite(vertical_deg)):
+            raise ValueError("wind speed and directions must be finite")
+        north, east = frames.wind_from_direction_to_force_direction(from_direction_deg)
+        dz = math.radians(vertical_deg)
+        h = speed_m_s * math.cos(dz)
+        self._mean_target = (h * north, h * east, -speed_m_s * math.sin(dz))
+        if self.mean_time_constant_s == 0.0:
+            self.mean_wind_ned = self._mean_target
+
+    def update(self, t: float, dt: float, position_ned: Vec3, velocity_ned: Vec3) -> Vec3:
+        if self.mean_wind_ned != self._mean_target:
+            k = 1.0 - math.exp(-dt / self.mean_time_constant_s)
+            m, g = self.mean_wind_ned, self._mean_target
+            self.mean_wind_ned = (m[0] + k * (g[0] - m[0]), m[1] + k * (g[1] - m[1]), m[2] + k * (g[2] - m[2]))
+        mx, my, mz = self.mean_wind_ned
+        vx, vy, vz = velocity_ned
+        wx, wy, wz = mx, my, mz
+        if self.turbulence is not None:
+            speed_h = math.hypot(mx, my)
+            airspeed = math.sqrt((vx - mx) ** 2 + (vy - my) ** 2 + (vz - mz) ** 2)
+            u, v, w = self.turbulence.update(dt, -position_ned[2], airspeed)
+            cn, ce = (mx / speed_h, my / speed_h) if speed_h > 0.0 else (1.0, 0.0)
+            wx, wy, wz = mx + u * cn - v * ce, my + u * ce + v * cn, mz + w
+        self.wind_velocity_ned = (wx, wy, wz)
+        self.air_velocity_ned = (vx - wx, vy - wy, vz - wz)
+        self.force_n = self.drag.force_n(self.air_velocity_ned)
+        return self.force_n
+
+
+def make_dryden(config, w20_m_s: float, seed: int) -> DrydenTurbulence:
+    """Dryden turbulence with the floors of ``sim.turbulence`` and its own seeded generator."""
+    t = config.sim.turbulence
+    return DrydenTurbulence(w20_m_s, np.random.default_rng(seed), t.min_airspeed_m_s, t.min_altitude_m)
