@@ -171,6 +171,87 @@ sim:                                # the simulated plant (sitl), SPEC 3 and 6
     delay_s: 0.02                   # s, transport delay of the estimate
   seed: 1                           # default RNG seed for noise and turbulence
 
+autopilot:                          # the fake ArduCopter (sitl.autopilot, stwind-sitl), issue 5
+  # ArduCopter parameters it boots with are given in SI here; over MAVLink they appear
+  # under their ArduCopter names and units (reference "arducopter_semantics.md").
+  sysid: 1                          # SYSID_THISMAV
+  component_id: 1                   # MAV_COMP_ID_AUTOPILOT1
+  # Rate of the fake firmware's main loop (mode logic, position controller, telemetry
+  # scheduling); must divide sim.physics_rate_hz. Reported as SCHED_LOOP_RATE, so
+  # message intervals faster than 0.8 of it are DENIED as ArduCopter does.
+  loop_rate_hz: 200.0               # Hz
+  heartbeat_hz: 1.0                 # Hz (ArduCopter: 1 Hz)
+  timesync_interval_s: 10.0         # s, unsolicited TIMESYNC (observed ~0.1 Hz)
+  # Home / EKF origin: lat deg, lon deg, ground altitude m AMSL (ArduPilot SITL's CMAC).
+  home: [-35.3632621, 149.1652374, 584.0]
+  guid_options: 0                   # GUID_OPTIONS bitmask; 8 = SET_ATTITUDE_TARGET thrust as thrust
+  guid_timeout_s: 3.0               # s, GUID_TIMEOUT (ArduCopter default 3, range 0.1-5)
+  # ANGLE_MAX: ArduCopter's default is 30 deg, but LAND (the wind alarm's hand-over)
+  # holds position only up to m g tan(ANGLE_MAX): 5.9 N at 30 deg, 10.3 N at 45 deg,
+  # above the 6.5 N alarm level (SPEC 8). Applied to the built-in position controller
+  # only, never to SET_ATTITUDE_TARGET (the companion limits tilt).
+  angle_max_deg: 45.0               # deg (parameter ANGLE_MAX 4500 cdeg)
+  land_speed_m_s: 0.5               # m/s, LAND_SPEED 50 cm/s (final descent)
+  land_speed_high_m_s: 0.0          # m/s, LAND_SPEED_HIGH; 0 = use WPNAV_SPEED_DN above LAND_ALT_LOW
+  land_alt_low_m: 10.0              # m, LAND_ALT_LOW 1000 cm
+  disarm_delay_s: 10.0              # s, DISARM_DELAY: auto-disarm when landed (not in LAND)
+  wpnav_speed_m_s: 10.0             # m/s, WPNAV_SPEED 1000 cm/s
+  wpnav_accel_m_s2: 2.5             # m/s^2, WPNAV_ACCEL 250 cm/s^2
+  wpnav_speed_up_m_s: 2.5           # m/s, WPNAV_SPEED_UP 250 cm/s (also the climb-rate scale of thrust 1.0)
+  wpnav_speed_dn_m_s: 1.5           # m/s, WPNAV_SPEED_DN 150 cm/s (climb-rate scale of thrust 0.0)
+  wpnav_accel_z_m_s2: 1.0           # m/s^2, WPNAV_ACCEL_Z 100 cm/s^2 (take-off: 2 m in ~2.8 s)
+  rtl_alt_m: 15.0                   # m, RTL_ALT 1500 cm above home
+  # MOT_THST_HOVER as REPORTED, deliberately stale: the plant's true hover throttle is
+  # m g / T_max = 10.30 / 21.0 = 0.49; 0.54 is 10 % off, like a real ArduCopter's 0.39
+  # reported vs ~0.36 flown (reference, observed), so a companion trusting it is caught.
+  mot_thst_hover: 0.54              # MOT_THST_HOVER (0..1 throttle)
+  # MOT_THST_EXPO the firmware linearizes with; equal to sim.thrust_expo the produced
+  # thrust is linear in the throttle; set it differently and the linearization is wrong.
+  mot_thst_expo: 0.65               # MOT_THST_EXPO
+  arming_delay_s: 2.0               # s, ARMING_DELAY: motors stay at idle after arming
+  spool_time_s: 0.5                 # s, MOT_SPOOL_TIME: ground idle -> full throttle range
+  fs_ekf_thresh: 0.8                # FS_EKF_THRESH: EKF variance above it = unhealthy
+  # Lock-step (--lockstep): after each position sample sent while a companion streams
+  # setpoints, wait for its next setpoint at most this long (wall time), then go on.
+  lockstep_timeout_s: 0.2           # s (wall)
+  signing_key_hex: ""               # 64 hex chars = MAVLink 2 signing key; "" = signing off
+
+  boot:                             # s of sim time after boot (observed on ArduCopter 4.7-dev SITL)
+    ready_s: 2.4                    # "ArduPilot Ready"; HEARTBEAT system_status BOOT before
+    ekf_attitude_s: 4.4             # "EKF3 IMU0 initialised": attitude and vertical estimate
+    gps_detected_s: 9.7             # "GPS 1: detected u-blox": GPS_RAW_INT gets a 3D fix
+    ekf_origin_s: 19.9              # "EKF3 IMU0 origin set": home and GLOBAL_POSITION_INT valid
+    arm_ready_s: 23.5               # arming checks pass in modes that need no position
+    ekf_position_s: 41.5            # "EKF3 IMU0 is using GPS": flags 0x33f, LOCAL_POSITION_NED
+
+  land_detector:                    # ArduCopter land_detector.cpp
+    trigger_s: 1.0                  # s, LAND_DETECTOR_TRIGGER_SEC
+    max_climb_rate_m_s: 1.0         # m/s, |vz| below this (land_detector: within 1 m/s of zero)
+    max_accel_m_s2: 1.0             # m/s^2, LAND_DETECTOR_ACCEL_MAX on the filtered accel
+    # ArduCopter needs the throttle at its lower limit; the built-in controller's
+    # demanded thrust drops below this fraction of hover within ~0.3 s of touchdown.
+    throttle_low_fraction_of_hover: 0.8
+    # Observed: in a wind that needs more than ~15 deg of lean, the detector never fires
+    # (the mixer keeps throttle up for roll/pitch authority); the vehicle sits armed.
+    max_lean_deg: 15.0              # deg, commanded lean above this blocks detection
+    # LAND disarms once landed and spooled down: observed ~2 s after touchdown.
+    disarm_after_s: 1.0             # s after land_complete
+
+  faults:                           # fault injection (tests); all off by default
+    drop_in_fraction: 0.0           # fraction of received messages dropped
+    drop_out_fraction: 0.0          # fraction of sent messages dropped
+    corrupt_in_fraction: 0.0        # fraction of received datagrams/chunks with one byte flipped
+    corrupt_out_fraction: 0.0       # fraction of sent messages with one byte flipped
+    latency_s: 0.0                  # s of sim time added each way
+    link_cut_start_s: 0.0           # s after boot: nothing in or out during the window
+    link_cut_duration_s: 0.0        # s; 0 = no cut
+    gps_glitch_start_s: 0.0         # s after boot
+    gps_glitch_duration_s: 0.0      # s; 0 = no glitch
+    gps_glitch_offset_m: [5.0, 0.0, 0.0]   # m NED jump of the reported position during a glitch
+    ekf_unhealthy_start_s: 0.0      # s after boot
+    ekf_unhealthy_duration_s: 0.0   # s; 0 = none (variances above FS_EKF_THRESH, failsafe after 1 s)
+    seed: 7                         # RNG seed of the drop/corrupt draws
+
 mavlink:                            # the companion's MAVLink link (issue 6; reference 5-7)
   # pymavlink URL: udpin:0.0.0.0:14550 (ArduCopter's -A udp:127.0.0.1:14550 output),
   # udpout:HOST:PORT, tcp:HOST:PORT, serial:/dev/ttyAMA0:921600 or /dev/serial0,921600.

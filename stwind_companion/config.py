@@ -254,6 +254,92 @@ class SimConfig:
 
 
 @dataclass(frozen=True)
+class AutopilotBootConfig:
+    """The fake firmware's start-up timeline, s of sim time after boot (reference, observed)."""
+
+    ready_s: float = num(ge=0)
+    ekf_attitude_s: float = num(ge=0)
+    gps_detected_s: float = num(ge=0)
+    ekf_origin_s: float = num(ge=0)
+    arm_ready_s: float = num(ge=0)
+    ekf_position_s: float = num(ge=0)
+
+    def __post_init__(self) -> None:
+        order = (self.ready_s, self.ekf_attitude_s, self.ekf_origin_s, self.arm_ready_s, self.ekf_position_s)
+        if list(order) != sorted(order) or self.gps_detected_s > self.ekf_position_s:
+            raise ConfigError(
+                "autopilot.boot: times must satisfy ready_s <= ekf_attitude_s <= ekf_origin_s <= arm_ready_s"
+                " <= ekf_position_s and gps_detected_s <= ekf_position_s"
+            )
+
+
+@dataclass(frozen=True)
+class LandDetectorConfig:
+    """ArduCopter's land detector (land_detector.cpp) as the fake firmware runs it."""
+
+    trigger_s: float = num(gt=0)
+    max_climb_rate_m_s: float = num(gt=0)
+    max_accel_m_s2: float = num(gt=0)
+    throttle_low_fraction_of_hover: float = num(gt=0, lt=1)
+    max_lean_deg: float = num(gt=0, lt=90)
+    disarm_after_s: float = num(ge=0)
+
+
+@dataclass(frozen=True)
+class AutopilotFaultsConfig:
+    """Fault injection of the fake autopilot's links and state estimate (issue 5)."""
+
+    drop_in_fraction: float = num(ge=0, le=1)
+    drop_out_fraction: float = num(ge=0, le=1)
+    corrupt_in_fraction: float = num(ge=0, le=1)
+    corrupt_out_fraction: float = num(ge=0, le=1)
+    latency_s: float = num(ge=0)
+    link_cut_start_s: float = num(ge=0)
+    link_cut_duration_s: float = num(ge=0)
+    gps_glitch_start_s: float = num(ge=0)
+    gps_glitch_duration_s: float = num(ge=0)
+    gps_glitch_offset_m: tuple[float, float, float] = num()
+    ekf_unhealthy_start_s: float = num(ge=0)
+    ekf_unhealthy_duration_s: float = num(ge=0)
+    seed: int = num(ge=0)
+
+
+@dataclass(frozen=True)
+class AutopilotConfig:
+    """The fake ArduCopter (sitl.autopilot / sitl.server): parameters it boots with."""
+
+    sysid: int = num(ge=1, le=255)
+    component_id: int = num(ge=1, le=255)
+    loop_rate_hz: float = num(gt=0, le=1000)
+    heartbeat_hz: float = num(gt=0)
+    timesync_interval_s: float = num(gt=0)
+    home: tuple[float, float, float] = num()
+    guid_options: int = num(ge=0)
+    guid_timeout_s: float = num(ge=0.1, le=5)
+    angle_max_deg: float = num(ge=10, le=80)
+    land_speed_m_s: float = num(gt=0)
+    land_speed_high_m_s: float = num(ge=0)
+    land_alt_low_m: float = num(ge=0)
+    disarm_delay_s: float = num(ge=0)
+    wpnav_speed_m_s: float = num(gt=0)
+    wpnav_accel_m_s2: float = num(gt=0)
+    wpnav_speed_up_m_s: float = num(gt=0)
+    wpnav_speed_dn_m_s: float = num(gt=0)
+    wpnav_accel_z_m_s2: float = num(gt=0)
+    rtl_alt_m: float = num(ge=0)
+    mot_thst_hover: float = num(ge=0.125, le=0.6875)
+    mot_thst_expo: float = num(ge=0, le=0.95)
+    arming_delay_s: float = num(ge=0)
+    spool_time_s: float = num(ge=0)
+    fs_ekf_thresh: float = num(gt=0)
+    lockstep_timeout_s: float = num(gt=0)
+    signing_key_hex: str
+    boot: AutopilotBootConfig
+    land_detector: LandDetectorConfig
+    faults: AutopilotFaultsConfig
+
+
+@dataclass(frozen=True)
 class StreamRatesConfig:
     """Telemetry rates the companion requests on connect (issue 6; reference section 5), Hz.
 
@@ -411,6 +497,7 @@ class Config:
     thrust_scale: ThrustScaleConfig
     alarm: AlarmConfig
     sim: SimConfig
+    autopilot: AutopilotConfig
     mavlink: MavlinkConfig
     link: LinkConfig
     supervisor: SupervisorConfig

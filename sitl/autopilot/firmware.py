@@ -1,0 +1,733 @@
+"""The fake ArduCopter's flight logic, with no I/O (issue 5, SPEC 9).
+
+:class:`Firmware` owns a plant (``sitl.plant`` facade: ``set_attitude_target``,
+``advance``, ``estimate``, ``truth``) and runs ArduCopter's vehicle-side behaviour at
+``autopilot.loop_rate_hz`` in sim time: modes, arming checks, take-off, the land
+detector and auto-disarm, GUIDED attitude / position targets with GUID_TIMEOUT, the EKF
+timeline and its failsafe. The MAVLink side (:mod:`sitl.server`) turns messages into
+the calls below and telemetry out of the properties; tests can drive it in-process.
+
+What each mode flies (reference sections 1-4; where ArduCopter needs a pilot, the
+"pilot" holds the sticks centred, throttle stick low while landed):
+
+- STABILIZE: level, heading held, throttle = the centre-stick throttle MOT_THST_HOVER
+  (the reported, stale value, so it drifts in altitude like a real one would);
+- ALT_HOLD: level, climb rate 0 on the altitude loop; drifts with the wind;
+- GUIDED: take-off (MAV_CMD_NAV_TAKEOFF), position / velocity / acceleration targets,
+  attitude targets (SET_ATTITUDE_TARGET), hold after a rejected target;
+- GUIDED_NOGPS: attitude targets only (level, climb 0 until the first one);
+- LOITER, BRAKE: stop at the stopping point and hold it;
+- RTL: climb to RTL_ALT, fly home at WPNAV_SPEED, land;
+- LAND: hold the horizontal position (if the EKF has one), descend at LAND_SPEED below
+  LAND_ALT_LOW (faster above), detect touchdown, disarm.
+
+The position loops are the project's ``pid`` controller (AC_PosControl-like) built with
+the limits.angle_max_deg replaced by ANGLE_MAX. Its thrust (N, including
+1/(cos phi cos theta) of the measured attitude) is turned into ArduCopter's throttle
+(vertical thrust / true T_max) and then boosted by the target tilt as
+``set_throttle_out(..., apply_angle_boost=true)`` does; SET_ATTITUDE_TARGET is flown
+with no tilt limit (reference 1: the companion must limit tilt).
+"""
+
+from __future__ import annotations
+
+import collections
+import logging
+import math
+from dataclasses import dataclass
+
+from pymavlink.dialects.v20 import ardupilotmega as mavlink
+
+from sitl.autopilot import guided
+from sitl.autopilot.ekf import EKF_FAILSAFE_DELAY_S, EkfReport, EkfTimeline
+from sitl.autopilot.modes import Mode, mode_from_number
+from sitl.autopilot.motors import angle_boost
+from sitl.autopilot.params import AutopilotParameters
+from sitl.autopilot.shaping import ShapedTarget
+from stwind_companion import frames
+from stwind_companion.config import replace_in
+from stwind_companion.control import Reference, VehicleState, make_controller
+from stwind_companion.control.controllers import MIN_THRUST_COSINE
+from stwind_companion.control.types import Vec3
+
+logger = logging.getLogger(__name__)
+
+FORCE_ARM_MAGIC = (2989.0, 21196.0)
+FORCE_DISARM_MAGIC = 21196.0
+LAND_ACCEL_FILTER_HZ = 1.0
+"""LAND_DETECTOR_ACCEL_LPF_CUTOFF (land_detector.cpp)."""
+ARRIVED_M = 0.1
+"""A shaped leg (take-off, RTL climb / return) is complete within this distance."""
+SHAPING_POS_P = 2.0
+"""Gain of the target shaping's sqrt controller (1/s). ArduCopter's kinematic shaping
+ends a move on its acceleration limit rather than on an exponential tail: the real
+take-off to 2 m still climbs at 0.5 m/s 15 cm short of the target (reference flight
+``calm``); with 2 /s the linear zone is a / 4 (25 cm at WPNAV_ACCEL_Z)."""
+
+
+@dataclass(frozen=True)
+class FlownTarget:
+    """What the firmware asked the plant for in the last loop (ATTITUDE_TARGET echo)."""
+
+    quaternion: tuple[float, float, float, float]
+    body_rates: Vec3
+    throttle_in: float
+    throttle_out: float
+
+
+@dataclass
+class _AngleState:
+    """GUIDED attitude sub-mode: the last accepted target and its time (boot s)."""
+
+    target: guided.AttitudeTarget
+    quaternion: tuple[float, float, float, float]
+    update_time_s: float
+
+
+@dataclass
+class _PositionState:
+    """GUIDED position sub-modes: kind, goal (pos), commanded velocity/accel, time."""
+
+    kind: str
+    goal_ned: Vec3 | None
+    velocity_ned: Vec3
+    acceleration_ned: Vec3
+    yaw_rate: float
+    update_time_s: float
+
+
+class Firmware:
+    """ArduCopter's vehicle-side logic around a plant (see the module docstring).
+
+    ``airborne`` starts the vehicle booted, EKF healthy, armed and holding its position
+    in GUIDED (the SPEC 7 scenarios start hovering); otherwise it boots on the ground,
+    disarmed in STABILIZE, and follows ``autopilot.boot``.
+    """
+
+    def __init__(self, config, plant, *, wind_params=(0.0, 180.0, 0.0, 0.0, 90.0), airborne: bool = False):
+        self.config = config
+        ap = config.autopilot
+        self.plant = plant
+        self.params = AutopilotParameters(config, wind_params)
+        self.loop_rate_hz = ap.loop_rate_hz
+        self.loop_period_s = 1.0 / ap.loop_rate_hz
+        self.ekf = EkfTimeline(ap.boot, ap.faults, skip_boot=airborne)
+        self._t0 = plant.time_s
+        self._arming_delay_s = ap.arming_delay_s
+        self._land_cfg = ap.land_detector
+        self._weight_n = config.vehicle.weight_n
+        plant.set_thrust_linearization_expo(self.params.thrust_expo)
+        self.params.on_change("MOT_THST_EXPO", plant.set_thrust_linearization_expo)
+        self.params.on_change("ANGLE_MAX", lambda v: self._build_position_controller())
+        self._build_position_controller()
+
+        self.texts: collections.deque[tuple[int, str]] = collections.deque(maxlen=200)
+        self.mode = Mode.STABILIZE
+        self.armed = False
+        self.land_complete = True
+        self.failsafe_ekf = False
+        self._ekf_bad_since: float | None = None
+        self._arm_time_s = -math.inf
+        self._spool = 0.0  # 0 = ground idle .. 1 = throttle unlimited
+        self._land_count_s = 0.0
+        self._landed_since_s: float | None = None
+        self._disarm_timer_s = 0.0
+        self._accel_filt = [0.0, 0.0, 0.0]
+        self._v_prev: Vec3 | None = None
+        self._yaw_hold = 0.0
+        self._pos_active = False
+        self._position_ctl_in_use = False
+        self._angle: _AngleState | None = None
+        self._pos: _PositionState | None = None
+        self._guided_kind = "hold"
+        self._rtl_phase = "climb"
+        self._rtl_z = 0.0
+        self._land_xy_hold = True
+        self.home_ned: Vec3 | None = None
+        self.rejected_targets = 0
+        state = self.estimate()
+        self.target = ShapedTarget(state.position_ned, pos_p=config.controller.pid.pos_z_p)
+        self._yaw_hold = state.yaw
+        self.flown = FlownTarget(frames.quaternion_from_euler(0.0, 0.0, state.yaw), (0.0, 0.0, 0.0), 0.0, 0.0)
+        if airborne:
+            x, y, _ = state.position_ned
+            self.home_ned = (x, y, 0.0)
+            self.armed = True
+            self.land_complete = False
+            self._arm_time_s = -math.inf
+            self._spool = 1.0
+            self.mode = Mode.GUIDED
+            self._enter_hold(state, brake_accel=self.params.wpnav_accel_m_s2)
+
+    # --- time and state ---------------------------------------------------------------
+
+    @property
+    def time_boot_s(self) -> float:
+        """Sim time since boot (what time_boot_ms carries)."""
+        return self.plant.time_s - self._t0
+
+    @property
+    def time_boot_ms(self) -> int:
+        return int(round(self.time_boot_s * 1000.0))
+
+    def estimate(self) -> VehicleState:
+        """The EKF's output: the plant's estimate, shifted during a GPS glitch."""
+        est = self.plant.estimate()
+        dx, dy, dz = self.ekf.position_offset(self.time_boot_s)
+        px, py, pz = est.position_ned
+        return VehicleState(self.time_boot_s, (px + dx, py + dy, pz + dz), tuple(est.velocity_ned), est.roll, est.pitch, est.yaw, tuple(est.body_rates))
+
+    @property
+    def ekf_report(self) -> EkfReport:
+        return self.ekf.report(self.time_boot_s)
+
+    @property
+    def position_ok(self) -> bool:
+        return self.ekf_report.position_ok
+
+    @property
+    def booted(self) -> bool:
+        return self.ekf.booted(self.time_boot_s)
+
+    @property
+    def system_status(self) -> int:
+        if not self.booted:
+            return mavlink.MAV_STATE_BOOT
+        if self.failsafe_ekf:
+            return mavlink.MAV_STATE_CRITICAL
+        if not self.armed or self.land_complete:
+            return mavlink.MAV_STATE_STANDBY
+        return mavlink.MAV_STATE_ACTIVE
+
+    @property
+    def base_mode(self) -> int:
+        mode = mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | mavlink.MAV_MODE_FLAG_STABILIZE_ENABLED | mavlink.MAV_MODE_FLAG_MANUAL_INPUT_ENABLED
+        if self._pos_active:
+            mode |= mavlink.MAV_MODE_FLAG_GUIDED_ENABLED
+        if self.armed:
+            mode |= mavlink.MAV_MODE_FLAG_SAFETY_ARMED
+        return mode
+
+    @property
+    def landed_state(self) -> int:
+        """EXTENDED_SYS_STATE.landed_state."""
+        if not self.armed or self.land_complete:
+            return mavlink.MAV_LANDED_STATE_ON_GROUND
+        if self.mode == Mode.GUIDED and self._guided_kind == "takeoff":
+            return mavlink.MAV_LANDED_STATE_TAKEOFF
+        if self.mode == Mode.LAND or (self.mode == Mode.RTL and self._rtl_phase == "land"):
+            return mavlink.MAV_LANDED_STATE_LANDING
+        return mavlink.MAV_LANDED_STATE_IN_AIR
+
+    @property
+    def position_target(self) -> Reference | None:
+        """The built-in position controller's target while it flies (POSITION_TARGET_LOCAL_NED)."""
+        return self.target.reference(self._yaw_hold) if self._pos_active else None
+
+    def text(self, severity: int, text: str) -> None:
+        """Queue a STATUSTEXT (50 characters at most on the wire) and log it."""
+        self.texts.append((severity, text[:50]))
+        log = logger.warning if severity <= mavlink.MAV_SEVERITY_WARNING else logger.info
+        log("t=%.2f %s", self.time_boot_s, text)
+
+    # --- commands (from the MAVLink side) ----------------------------------------------
+
+    def set_mode(self, number: int) -> bool:
+        """``Copter::set_mode``: True if the vehicle is now in that mode."""
+        mode = mode_from_number(number)
+        if mode is None:
+            self.text(mavlink.MAV_SEVERITY_WARNING, f"No such mode {int(number) if math.isfinite(number) else number}")
+            return False
+        if mode == self.mode:
+            return True
+        if self.armed and mode.requires_position and not self.position_ok:
+            self.text(mavlink.MAV_SEVERITY_WARNING, f"Mode change failed: {mode.name} requires position")
+            return False
+        if self.armed and mode == Mode.RTL and self.home_ned is None:
+            self.text(mavlink.MAV_SEVERITY_WARNING, "Mode change failed: RTL requires home")
+            return False
+        old, self.mode = self.mode, mode
+        self._enter_mode(mode)
+        logger.info("t=%.2f mode %s -> %s", self.time_boot_s, old.name, mode.name)
+        return True
+
+    def arm(self, force: bool = False) -> int:
+        """MAV_CMD_COMPONENT_ARM_DISARM param1 = 1: a MAV_RESULT."""
+        if self.armed:
+            return mavlink.MAV_RESULT_ACCEPTED
+        t = self.time_boot_s
+        if not self.booted:
+            self.text(mavlink.MAV_SEVERITY_CRITICAL, "Arm: System not initialised")
+            return mavlink.MAV_RESULT_FAILED
+        if not self.mode.allows_arming:
+            self.text(mavlink.MAV_SEVERITY_CRITICAL, "Arm: Mode not armable")
+            return mavlink.MAV_RESULT_FAILED
+        if not force and self.params.arming_checks_enabled:
+            reason = self._prearm_failure(t)
+            if reason is not None:
+                self.text(mavlink.MAV_SEVERITY_CRITICAL, f"PreArm: {reason}")
+                return mavlink.MAV_RESULT_FAILED
+        state = self.estimate()
+        self.armed = True
+        self.plant.set_armed(True)
+        self._arm_time_s = t
+        self._spool = 0.0
+        self._disarm_timer_s = 0.0
+        self.home_ned = state.position_ned if self.ekf.origin_set(t) else self.home_ned
+        self._yaw_hold = state.yaw
+        self._enter_mode(self.mode)
+        self.text(mavlink.MAV_SEVERITY_INFO, "Arming motors")
+        return mavlink.MAV_RESULT_ACCEPTED
+
+    def _prearm_failure(self, t: float) -> str | None:
+        report = self.ekf.report(t)
+        if not report.attitude_ok:
+            return "AHRS: EKF3 still initialising"
+        if not self.ekf.arm_ready(t) or not report.altitude_ok:
+            return "Need Alt Estimate"
+        if report.velocity_variance > self.params.ekf_threshold:
+            return "EKF variance"
+        if self.mode.requires_position and not report.position_ok:
+            return "Need Position Estimate"
+        state = self.estimate()
+        if frames.tilt_angle(state.roll, state.pitch) > math.radians(self.params.angle_max_deg):
+            return "Leaning"
+        return None
+
+    def disarm(self, param2: float = 0.0) -> int:
+        """MAV_CMD_COMPONENT_ARM_DISARM param1 = 0: refused in flight unless forced."""
+        if not self.armed:
+            return mavlink.MAV_RESULT_ACCEPTED
+        if not self.land_complete and param2 != FORCE_DISARM_MAGIC:
+            self.text(mavlink.MAV_SEVERITY_CRITICAL, "Disarm: vehicle is flying")
+            return mavlink.MAV_RESULT_FAILED
+        self._disarm("commanded")
+        return mavlink.MAV_RESULT_ACCEPTED
+
+    def _disarm(self, why: str) -> None:
+        self.armed = False
+        self.plant.set_armed(False)
+        self._spool = 0.0
+        self.land_complete = True
+        self._landed_since_s = None
+        self.text(mavlink.MAV_SEVERITY_INFO, "Disarming motors")
+        logger.info("t=%.2f disarmed (%s)", self.time_boot_s, why)
+
+    def takeoff(self, altitude_m: float) -> int:
+        """MAV_CMD_NAV_TAKEOFF: ``altitude_m`` above home; a MAV_RESULT."""
+        if not math.isfinite(altitude_m):
+            return mavlink.MAV_RESULT_DENIED
+        if not self.armed or not self.land_complete or not self.mode.has_user_takeoff:
+            return mavlink.MAV_RESULT_FAILED
+        state = self.estimate()
+        home_z = self.home_ned[2] if self.home_ned is not None else 0.0
+        goal_z = home_z - altitude_m
+        if goal_z >= state.position_ned[2]:
+            return mavlink.MAV_RESULT_FAILED
+        if self.mode == Mode.GUIDED_NOGPS:
+            # Accepted, but GUIDED_NOGPS only runs the angle controller (reference 4).
+            return mavlink.MAV_RESULT_ACCEPTED
+        x, y, z = state.position_ned
+        self.target = ShapedTarget((x, y, z), pos_p=SHAPING_POS_P)
+        self._pos = _PositionState("takeoff", (x, y, goal_z), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), 0.0, self.time_boot_s)
+        self._guided_kind = "takeoff"
+        self._take_off()
+        logger.info("t=%.2f takeoff to %.2f m", self.time_boot_s, altitude_m)
+        return mavlink.MAV_RESULT_ACCEPTED
+
+    def attitude_target(self, type_mask: int, q, body_rates: Vec3, thrust: float) -> None:
+        """SET_ATTITUDE_TARGET (ignored outside GUIDED / GUIDED_NOGPS, reference 1)."""
+        if not self.mode.is_guided:
+            return
+        p = self.params
+        decoded = guided.decode_attitude_target(type_mask, q, body_rates, thrust, p.thrust_as_thrust, p.wpnav_speed_up_m_s, p.wpnav_speed_dn_m_s)
+        if isinstance(decoded, guided.Rejected):
+            self._reject_target(decoded.reason)
+            return
+        quaternion = decoded.quaternion
+        if quaternion is None:  # ATTITUDE_IGNORE: integrate the body rates from the current target
+            quaternion = self._angle.quaternion if self._angle is not None else self.flown.quaternion
+        first = self._angle is None or self._guided_kind != "angle"
+        self._angle = _AngleState(decoded, quaternion, self.time_boot_s)
+        self._guided_kind = "angle"
+        if first:
+            self._reset_altitude_target()
+
+    def position_target(self, type_mask: int, frame: int, position, velocity, acceleration, yaw: float, yaw_rate: float) -> None:
+        """SET_POSITION_TARGET_LOCAL_NED in GUIDED (reference: handle_message_set_position_target_local_ned)."""
+        if self.mode != Mode.GUIDED:
+            return
+        state = self.estimate()
+        decoded = guided.decode_position_target(type_mask, frame, position, velocity, acceleration, yaw, yaw_rate, state.position_ned, state.yaw)
+        if isinstance(decoded, guided.Rejected):
+            self._reject_target(decoded.reason)
+            return
+        if self._guided_kind in ("angle", "takeoff") or self._pos is None:
+            self.target = ShapedTarget(state.position_ned, state.velocity_ned, pos_p=SHAPING_POS_P)
+        if decoded.yaw is not None:
+            self._yaw_hold = decoded.yaw
+        zero = (0.0, 0.0, 0.0)
+        self._pos = _PositionState(
+            decoded.kind, decoded.position_ned, decoded.velocity_ned or zero, decoded.acceleration_ned or zero, decoded.yaw_rate or 0.0, self.time_boot_s
+        )
+        if decoded.kind == "posvelaccel":
+            self.target.set_state(decoded.position_ned, decoded.velocity_ned, decoded.acceleration_ned or zero)
+        self._guided_kind = decoded.kind
+
+    def _reject_target(self, reason: str) -> None:
+        """``mode_guided.init(true)``: a malformed target stops the vehicle and holds."""
+        self.rejected_targets += 1
+        logger.debug("t=%.2f target rejected: %s", self.time_boot_s, reason)
+        state = self.estimate()
+        if self.mode == Mode.GUIDED_NOGPS:
+            self._angle = None
+            self._guided_kind = "angle"
+            self._reset_altitude_target()
+        else:
+            self._enter_hold(state, brake_accel=self.params.wpnav_accel_m_s2)
+
+    def inject_ekf_unhealthy(self, duration_s: float) -> None:
+        self.ekf.start_unhealthy_spell(self.time_boot_s, duration_s)
+
+    def inject_gps_glitch(self, duration_s: float, offset_m: Vec3) -> None:
+        self.ekf.start_gps_glitch(self.time_boot_s, duration_s, offset_m)
+
+    # --- the loop -----------------------------------------------------------------------
+
+    def step(self) -> None:
+        """One main-loop period: mode logic -> attitude/throttle -> plant for one period."""
+        t = self.time_boot_s
+        for severity, text in self.ekf.new_announcements(t):
+            self.text(severity, text)
+        state = self.estimate()
+        dt = self.loop_period_s
+        self._update_accel(state, dt)
+        self._check_ekf_failsafe(t)
+        self._pos_active = False
+        if not self.armed or self.land_complete:
+            self._spool = 0.0  # ground idle
+        elif t - self._arm_time_s >= self._arming_delay_s:
+            spool_time = self.params.spool_time_s
+            self._spool = 1.0 if spool_time <= 0.0 else min(1.0, self._spool + dt / spool_time)
+        q, rates, throttle_in, tilt, boost = self._run_mode(state, dt)
+        if self.armed and not self.land_complete and self._spool < 1.0:
+            # Spooling up (ARMING_DELAY, MOT_SPOOL_TIME): the targets wait on the vehicle.
+            self.pid.reset()
+            self.target = ShapedTarget(state.position_ned, pos_p=SHAPING_POS_P)
+        if not self.armed:
+            throttle_in = 0.0
+        cos_actual = math.cos(state.roll) * math.cos(state.pitch)
+        throttle_out = angle_boost(throttle_in, tilt, cos_actual, self.params.angle_boost) if boost else throttle_in
+        throttle_out = min(throttle_out, self._spool) if self.armed else 0.0
+        self.flown = FlownTarget(q, rates, throttle_in, throttle_out)
+        self._update_land_detector(state, throttle_out, tilt, dt)
+        self._check_auto_disarm(t, throttle_in, dt)
+        self.plant.set_attitude_target(q, throttle_out, body_rates=rates if any(rates) else None)
+        self.plant.advance(dt)
+
+    def _run_mode(self, state: VehicleState, dt: float):
+        """Dispatch to the mode; returns (q, body_rates, throttle_in, target tilt, boost)."""
+        if not self.armed or (self.land_complete and not self._demand_takeoff(state)):
+            self._ground_idle(state)
+            return self._level(state), (0.0, 0.0, 0.0), 0.0, 0.0, False
+        mode = self.mode
+        if mode == Mode.STABILIZE:
+            q = frames.quaternion_from_euler(0.0, 0.0, self._yaw_hold)
+            return q, (0.0, 0.0, 0.0), self.params.hover_throttle_reported, 0.0, True
+        if mode == Mode.ALT_HOLD:
+            return self._fly_attitude_climb(state, frames.quaternion_from_euler(0.0, 0.0, self._yaw_hold), None, 0.0, dt)
+        if mode == Mode.GUIDED_NOGPS or (mode == Mode.GUIDED and self._guided_kind == "angle"):
+            return self._run_angle(state, dt)
+        if mode == Mode.GUIDED:
+            return self._run_guided_position(state, dt)
+        if mode in (Mode.LOITER, Mode.BRAKE):
+            accel = self.params.wpnav_accel_m_s2
+            self.target.move_at((0.0, 0.0, 0.0), accel if mode == Mode.LOITER else 2.0 * accel, self.params.wpnav_accel_z_m_s2, dt)
+            return self._fly_position(state, self.target.reference(self._yaw_hold), dt)
+        if mode == Mode.RTL:
+            return self._run_rtl(state, dt)
+        return self._run_land(state, dt)
+
+    def _demand_takeoff(self, state: VehicleState) -> bool:
+        """On the ground: does the mode ask to leave it (take-off / positive demand)?"""
+        if self.mode == Mode.GUIDED and self._guided_kind == "takeoff":
+            return True
+        if self.mode.is_guided and self._guided_kind == "angle" and self._angle is not None and not self._angle_timed_out():
+            target = self._angle.target
+            if (target.use_thrust and target.thrust > 0.0) or (not target.use_thrust and target.climb_rate_m_s > 0.0):
+                self._take_off()
+                return True
+        return False
+
+    def _take_off(self) -> None:
+        """Leave the ground: clear land_complete, spool up, restart the loops."""
+        if self.land_complete:
+            self.land_complete = False
+            self._land_count_s = 0.0
+            self._landed_since_s = None
+            self.pid.reset()
+            self._reset_altitude_target()
+
+    def _ground_idle(self, state: VehicleState) -> None:
+        """``make_safe_ground_handling``: motors at idle, targets follow the vehicle."""
+        self.target = ShapedTarget(state.position_ned, pos_p=SHAPING_POS_P)
+        self.pid.reset()
+        if not self.armed:
+            self._yaw_hold = state.yaw
+
+    def _level(self, state: VehicleState):
+        return frames.quaternion_from_euler(0.0, 0.0, state.yaw)
+
+    # --- position control ---------------------------------------------------------------
+
+    def _build_position_controller(self) -> None:
+        cfg = replace_in(self.config, "limits.angle_max_deg", self.params.angle_max_deg)
+        self.pid = make_controller("pid", cfg)
+
+    def _vertical_throttle(self, thrust_n: float, state: VehicleState) -> float:
+        """The pid's thrust (with 1/cos of the measured tilt) -> ArduCopter's throttle_in."""
+        cc = max(MIN_THRUST_COSINE, math.cos(state.roll) * math.cos(state.pitch))
+        return thrust_n * cc / self.plant.max_thrust_n
+
+    def _fly_position(self, state: VehicleState, ref: Reference, dt: float):
+        """AC_PosControl: pid -> lean angles (<= ANGLE_MAX) and boosted throttle."""
+        self._pos_active = True
+        cmd = self.pid.update(state, ref, dt)
+        q = frames.quaternion_from_euler(cmd.roll, cmd.pitch, cmd.yaw)
+        return q, (0.0, 0.0, 0.0), self._vertical_throttle(cmd.thrust_n, state), cmd.tilt, True
+
+    def _reset_altitude_target(self) -> None:
+        state = self.estimate()
+        self.target = ShapedTarget(state.position_ned, (0.0, 0.0, state.velocity_ned[2]), pos_p=SHAPING_POS_P)
+
+    def _fly_attitude_climb(self, state: VehicleState, q, rates, climb_rate_m_s: float, dt: float):
+        """Attitude from the caller, thrust from the pid's altitude loop at a climb rate."""
+        p = self.params
+        vz = min(p.wpnav_speed_dn_m_s, max(-p.wpnav_speed_up_m_s, -climb_rate_m_s))
+        self.target.move_at((0.0, 0.0, vz), 1.0, p.wpnav_accel_z_m_s2, dt)
+        x, y, _ = state.position_ned
+        vx, vy, _ = state.velocity_ned
+        # Horizontal target on the vehicle: only the pid's vertical output is used.
+        ref = Reference((x, y, self.target.position[2]), (vx, vy, self.target.velocity[2]), (0.0, 0.0, self.target.acceleration[2]), state.yaw)
+        cmd = self.pid.update(state, ref, dt)
+        roll, pitch, _ = frames.euler_from_quaternion(q)
+        return q, rates or (0.0, 0.0, 0.0), self._vertical_throttle(cmd.thrust_n, state), frames.tilt_angle(roll, pitch), True
+
+    # --- GUIDED -------------------------------------------------------------------------
+
+    def _angle_timed_out(self) -> bool:
+        return self._angle is None or self.time_boot_s - self._angle.update_time_s > self.params.guid_timeout_s
+
+    def _run_angle(self, state: VehicleState, dt: float):
+        """``ModeGuided::angle_control_run`` (reference 1 and 2)."""
+        if self._angle_timed_out():
+            # Level with the target's heading, climb rate 0, thrust-as-throttle dropped.
+            yaw = frames.euler_from_quaternion(self._angle.quaternion)[2] if self._angle is not None else self._yaw_hold
+            return self._fly_attitude_climb(state, frames.quaternion_from_euler(0.0, 0.0, yaw), None, 0.0, dt)
+        a = self._angle
+        rates = a.target.body_rates
+        if a.target.quaternion is None and rates is not None:
+            a.quaternion = _integrate_body_rates(a.quaternion, rates, dt)
+        q = a.quaternion
+        if a.target.use_thrust:
+            roll, pitch, _ = frames.euler_from_quaternion(q)
+            # No altitude loop: on timeout it restarts from here, with no stale integrators.
+            self._reset_altitude_target()
+            self.pid.reset()
+            return q, rates or (0.0, 0.0, 0.0), a.target.thrust, frames.tilt_angle(roll, pitch), True
+        return self._fly_attitude_climb(state, q, rates, a.target.climb_rate_m_s, dt)
+
+    def _run_guided_position(self, state: VehicleState, dt: float):
+        p = self.params
+        pos = self._pos
+        kind = self._guided_kind
+        timed_out = pos is not None and self.time_boot_s - pos.update_time_s > p.guid_timeout_s
+        if kind == "takeoff":
+            self.target.move_toward(pos.goal_ned, p.wpnav_speed_m_s, p.wpnav_accel_m_s2, p.wpnav_speed_up_m_s, p.wpnav_speed_dn_m_s, p.wpnav_accel_z_m_s2, dt)
+            if abs(state.position_ned[2] - pos.goal_ned[2]) < ARRIVED_M and abs(self.target.position[2] - pos.goal_ned[2]) < 0.01:
+                self._pos = _PositionState("pos", pos.goal_ned, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), 0.0, self.time_boot_s)
+                self._guided_kind = "pos"
+        elif kind == "pos":
+            self.target.move_toward(pos.goal_ned, p.wpnav_speed_m_s, p.wpnav_accel_m_s2, p.wpnav_speed_up_m_s, p.wpnav_speed_dn_m_s, p.wpnav_accel_z_m_s2, dt)
+        elif kind == "posvelaccel":
+            if timed_out:
+                pos.velocity_ned = pos.acceleration_ned = (0.0, 0.0, 0.0)
+                self.target.velocity = [0.0, 0.0, 0.0]
+                self.target.acceleration = [0.0, 0.0, 0.0]
+            else:
+                # input_pos_vel_accel: the target moves on with its velocity between updates.
+                ax, ay, az = pos.acceleration_ned
+                for i, a_i in enumerate((ax, ay, az)):
+                    v_old = self.target.velocity[i]
+                    self.target.velocity[i] = v_old + a_i * dt
+                    self.target.position[i] += v_old * dt + 0.5 * a_i * dt * dt
+        elif kind in ("velaccel", "accel"):
+            if timed_out:
+                pos.velocity_ned = pos.acceleration_ned = (0.0, 0.0, 0.0)
+                pos.yaw_rate = 0.0
+            elif kind == "accel":
+                pos.velocity_ned = tuple(pos.velocity_ned[i] + pos.acceleration_ned[i] * dt for i in range(3))
+            self.target.move_at(_limit_velocity(pos.velocity_ned, p), 10.0 * p.wpnav_accel_m_s2, 10.0 * p.wpnav_accel_z_m_s2, dt)
+        else:  # hold
+            self.target.move_at((0.0, 0.0, 0.0), p.wpnav_accel_m_s2, p.wpnav_accel_z_m_s2, dt)
+        if pos is not None and pos.yaw_rate and not timed_out:
+            self._yaw_hold = frames.wrap_pi(self._yaw_hold + pos.yaw_rate * dt)
+        return self._fly_position(state, self.target.reference(self._yaw_hold), dt)
+
+    # --- RTL and LAND -------------------------------------------------------------------
+
+    def _run_rtl(self, state: VehicleState, dt: float):
+        p = self.params
+        home = self.home_ned or (state.position_ned[0], state.position_ned[1], 0.0)
+        rtl_z = min(home[2] - p.rtl_alt_m, self.target.position[2])
+        if self._rtl_phase == "climb":
+            goal = (self.target.position[0], self.target.position[1], rtl_z)
+            self.target.move_toward(goal, p.wpnav_speed_m_s, p.wpnav_accel_m_s2, p.wpnav_speed_up_m_s, p.wpnav_speed_dn_m_s, p.wpnav_accel_z_m_s2, dt)
+            if abs(self.target.position[2] - rtl_z) < 0.01 and abs(state.position_ned[2] - rtl_z) < 5 * ARRIVED_M:
+                self._rtl_phase = "return"
+                self._rtl_z = rtl_z
+        if self._rtl_phase == "return":
+            goal = (home[0], home[1], self._rtl_z)
+            self.target.move_toward(goal, p.wpnav_speed_m_s, p.wpnav_accel_m_s2, p.wpnav_speed_up_m_s, p.wpnav_speed_dn_m_s, p.wpnav_accel_z_m_s2, dt)
+            if math.dist(self.target.position, goal) < 0.01 and math.dist(state.position_ned[:2], goal[:2]) < 5 * ARRIVED_M:
+                self._rtl_phase = "land"
+                self._land_xy_hold = True
+        if self._rtl_phase == "land":
+            return self._run_land(state, dt)
+        return self._fly_position(state, self.target.reference(self._yaw_hold), dt)
+
+    def _land_speed_m_s(self, state: VehicleState) -> float:
+        height = (self.home_ned[2] if self.home_ned is not None else 0.0) - state.position_ned[2]
+        p = self.params
+        return p.land_speed_high_m_s if height > p.land_alt_low_m else p.land_speed_m_s
+
+    def _run_land(self, state: VehicleState, dt: float):
+        """``ModeLand``: hold horizontally (with a position) and descend at LAND_SPEED."""
+        p = self.params
+        speed = self._land_speed_m_s(state)
+        if self._land_xy_hold and self.position_ok:
+            self.target.move_at((0.0, 0.0, speed), p.wpnav_accel_m_s2, p.wpnav_accel_z_m_s2, dt)
+            return self._fly_position(state, self.target.reference(self._yaw_hold), dt)
+        # land_nogps_run: no horizontal control, level attitude.
+        self._land_xy_hold = False
+        return self._fly_attitude_climb(state, frames.quaternion_from_euler(0.0, 0.0, self._yaw_hold), None, -speed, dt)
+
+    # --- mode entry -----------------------------------------------------------------------
+
+    def _enter_mode(self, mode: Mode) -> None:
+        state = self.estimate()
+        self._yaw_hold = state.yaw
+        self.pid.reset()
+        self._angle = None
+        self._pos = None
+        self._land_xy_hold = self.position_ok
+        if mode == Mode.GUIDED:
+            self._enter_hold(state, brake_accel=self.params.wpnav_accel_m_s2)
+        elif mode == Mode.GUIDED_NOGPS:
+            self._guided_kind = "angle"
+            self._reset_altitude_target()
+        elif mode in (Mode.LOITER, Mode.BRAKE, Mode.LAND):
+            self.target = ShapedTarget(state.position_ned, state.velocity_ned, pos_p=SHAPING_POS_P)
+        elif mode == Mode.RTL:
+            self._rtl_phase = "climb"
+            self.target = ShapedTarget(state.position_ned, state.velocity_ned, pos_p=SHAPING_POS_P)
+        else:
+            self._reset_altitude_target()
+
+    def _enter_hold(self, state: VehicleState, brake_accel: float) -> None:
+        """GUIDED's zero-velocity hold (``init(true)``): brake to a stop and stay."""
+        self._guided_kind = "hold"
+        self._pos = None
+        self._angle = None
+        self.target = ShapedTarget(state.position_ned, state.velocity_ned, pos_p=SHAPING_POS_P)
+
+    # --- land detector, auto-disarm, failsafe --------------------------------------------
+
+    def _update_accel(self, state: VehicleState, dt: float) -> None:
+        v = state.velocity_ned
+        if self._v_prev is not None:
+            alpha = 1.0 - math.exp(-2.0 * math.pi * LAND_ACCEL_FILTER_HZ * dt)
+            for i in range(3):
+                self._accel_filt[i] += alpha * ((v[i] - self._v_prev[i]) / dt - self._accel_filt[i])
+        self._v_prev = v
+
+    def _update_land_detector(self, state: VehicleState, throttle_out: float, tilt: float, dt: float) -> None:
+        """``Copter::update_land_detector`` (land_detector.cpp) on the throttle demanded."""
+        if not self.armed:
+            self.land_complete = True
+            return
+        if self._spool < 1.0:
+            return
+        if self.land_complete:
+            if self._landed_since_s is None:
+                self._landed_since_s = self.time_boot_s
+            return
+        cfg = self._land_cfg
+        vertical_thrust_n = throttle_out * self.plant.max_thrust_n * math.cos(tilt)
+        throttle_low = vertical_thrust_n < cfg.throttle_low_fraction_of_hover * self._weight_n
+        stationary = math.sqrt(sum(a * a for a in self._accel_filt)) <= cfg.max_accel_m_s2
+        slow = abs(state.velocity_ned[2]) < cfg.max_climb_rate_m_s
+        upright = tilt < math.radians(cfg.max_lean_deg)
+        if throttle_low and stationary and slow and upright:
+            self._land_count_s += dt
+            if self._land_count_s >= cfg.trigger_s:
+                self.land_complete = True
+                self._landed_since_s = self.time_boot_s
+                logger.info("t=%.2f landed", self.time_boot_s)
+        else:
+            self._land_count_s = 0.0
+
+    def _check_auto_disarm(self, t: float, throttle_in: float, dt: float) -> None:
+        if not self.armed or not self.land_complete:
+            self._disarm_timer_s = 0.0
+            return
+        landing = self.mode == Mode.LAND or (self.mode == Mode.RTL and self._rtl_phase == "land")
+        if landing and self._landed_since_s is not None and t - self._landed_since_s >= self._land_cfg.disarm_after_s:
+            self._disarm("landed")
+            return
+        delay = self.params.disarm_delay_s
+        self._disarm_timer_s += dt
+        if delay > 0.0 and self._disarm_timer_s >= delay:
+            self._disarm("auto-disarm after DISARM_DELAY")
+
+    def _check_ekf_failsafe(self, t: float) -> None:
+        """ekf_check.cpp: variance above FS_EKF_THRESH for 1 s -> failsafe (LAND if it needs GPS)."""
+        bad = self.ekf.report(t).velocity_variance > self.params.ekf_threshold
+        if not bad:
+            self._ekf_bad_since = None
+            if self.failsafe_ekf:
+                self.failsafe_ekf = False
+                self.text(mavlink.MAV_SEVERITY_CRITICAL, "EKF failsafe cleared")
+            return
+        if self._ekf_bad_since is None:
+            self._ekf_bad_since = t
+        if self.failsafe_ekf or t - self._ekf_bad_since < EKF_FAILSAFE_DELAY_S:
+            return
+        self.failsafe_ekf = True
+        self.text(mavlink.MAV_SEVERITY_CRITICAL, "EKF variance")
+        if self.armed and self.mode.requires_position:
+            self.mode = Mode.LAND
+            self._enter_mode(Mode.LAND)
+            self._land_xy_hold = False
+            self.text(mavlink.MAV_SEVERITY_CRITICAL, "EKF Failsafe: changed to LAND Mode")
+
+
+def _integrate_body_rates(q, rates: Vec3, dt: float) -> tuple[float, float, float, float]:
+    """q <- q * exp(w dt / 2): the target attitude advanced by body rates (FRD)."""
+    wx, wy, wz = rates
+    angle = math.sqrt(wx * wx + wy * wy + wz * wz) * dt
+    if angle < 1e-12:
+        return tuple(q)
+    s = math.sin(0.5 * angle) / (angle / dt)
+    dq = (math.cos(0.5 * angle), wx * s, wy * s, wz * s)
+    out = frames.quaternion_multiply(q, dq)
+    n = frames.quaternion_norm(out)
+    return tuple(c / n for c in out)
+
+
+def _limit_velocity(v: Vec3, p: AutopilotParameters) -> Vec3:
+    vx, vy, vz = v
+    h = math.hypot(vx, vy)
+    if h > p.wpnav_speed_m_s:
+        vx, vy = vx * p.wpnav_speed_m_s / h, vy * p.wpnav_speed_m_s / h
+    return (vx, vy, min(p.wpnav_speed_dn_m_s, max(-p.wpnav_speed_up_m_s, vz)))
