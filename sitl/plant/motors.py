@@ -64,7 +64,7 @@ FRAME_LAYOUTS: dict[str, tuple[tuple[float, float, float], ...]] = {
 class ThrustCurve:
     """ESC/motor thrust curve f(a) = (1 - e) a + e a^2 and ArduCopter's inverse of it."""
 
-    __slots__ = ("expo", "_one_minus_e", "_sq_one_minus_e", "_four_e", "_two_e")
+    __slots__ = ("expo", "_one_minus_e", "_sq_one_minus_e", "_four_e")
 
     def __init__(self, expo: float):
         if not 0.0 <= expo < 1.0:
@@ -73,7 +73,6 @@ class ThrustCurve:
         self._one_minus_e = 1.0 - self.expo
         self._sq_one_minus_e = self._one_minus_e**2
         self._four_e = 4.0 * self.expo
-        self._two_e = 2.0 * self.expo
 
     def thrust_fraction(self, actuator: float) -> float:
         """ESC side: actuator a in [0, 1] (clamped) -> steady thrust fraction of the maximum."""
@@ -81,11 +80,13 @@ class ThrustCurve:
         return self._one_minus_e * a + self.expo * a * a
 
     def actuator(self, thrust_fraction: float) -> float:
-        """Autopilot side (``apply_thrust_curve``): thrust fraction in [0, 1] (clamped) -> a."""
+        """Autopilot side (``apply_thrust_curve``): thrust fraction in [0, 1] (clamped) -> a.
+
+        ((e - 1) + sqrt((1 - e)^2 + 4 e f)) / (2 e), written as 2 f / ((1 - e) + sqrt(...))
+        so it stays exact as e -> 0 (no cancellation; e = 0 gives a = f).
+        """
         f = 0.0 if thrust_fraction < 0.0 else (1.0 if thrust_fraction > 1.0 else thrust_fraction)
-        if self._two_e == 0.0:
-            return f
-        return (math.sqrt(self._sq_one_minus_e + self._four_e * f) - self._one_minus_e) / self._two_e
+        return 2.0 * f / (self._one_minus_e + math.sqrt(self._sq_one_minus_e + self._four_e * f))
 
 
 @dataclass(frozen=True, slots=True)
@@ -108,8 +109,10 @@ class Mixer:
     exact matrix inverse when the demand is feasible; otherwise, like ArduCopter's
     ``AP_MotorsMatrix::output_armed_stabilizing``, roll/pitch keep priority over yaw and
     both over the collective: roll/pitch are scaled down only if they alone do not fit
-    in the rotors' thrust span, yaw is then cut to the headroom left, and the collective
-    is shifted last so every rotor stays within [F_min, F_max].
+    in the rotors' thrust span, yaw is then cut to the headroom left around the lower of
+    the demanded collective and the one centring roll/pitch, and the collective is
+    shifted last so every rotor stays within [F_min, F_max]. (ArduCopter's throttle-mix
+    terms, which let it raise the collective toward hover for authority, are left out.)
     """
 
     def __init__(self, vehicle: VehicleConfig):
@@ -178,28 +181,29 @@ class Mixer:
     def _saturate(self, c: float, rp: tuple, yw: tuple) -> tuple[float, float, float, float]:
         lo, hi = self.motor_thrust_min_n, self.motor_thrust_max_n
         span = hi - lo
-        rp_range = max(rp) - min(rp)
-        limit_rp = rp_range > span
+        rp_low, rp_high = min(rp), max(rp)
+        limit_rp = rp_high - rp_low > span
         if limit_rp:
-            scale = span / rp_range
+            scale = span / (rp_high - rp_low)
             rp = tuple(v * scale for v in rp)
-            k = 0.0
-        else:
-            # Largest yaw fraction k in [0, 1] with range(rp + k yw) <= span: for every
-            # pair of rotors the spread (rp_i - rp_j) + k (yw_i - yw_j) must fit.
-            k = 1.0
-            for i in range(4):
-                for j in range(4):
-                    dy = yw[i] - yw[j]
-                    if dy > 0.0:
-                        k = min(k, (span - (rp[i] - rp[j])) / dy)
-            k = max(k, 0.0)
+            rp_low, rp_high = rp_low * scale, rp_high * scale
+        # Yaw gets the room left around the collective ArduCopter calls
+        # throttle_thrust_best_rpy: the demanded one, or the one that centres roll/pitch in
+        # the range if that is lower (yaw may lower the collective, never raise it).
+        best = min(c, 0.5 * (lo + hi) - 0.5 * (rp_low + rp_high))
+        k = 1.0
+        for r, y in zip(rp, yw):
+            if y > 0.0:
+                k = min(k, max(hi - (best + r), 0.0) / y)
+            elif y < 0.0:
+                k = min(k, max((best + r) - lo, 0.0) / -y)
         d = tuple(r + k * y for r, y in zip(rp, yw))
+        # The collective last: as close to the demand as the rotor range allows.
         c_low, c_high = lo - min(d), hi - max(d)
         c_used = min(max(c, c_low), c_high)
         self.limits = MixerLimits(
             roll_pitch=limit_rp,
-            yaw=k < 1.0 and any(y != 0.0 for y in yw),
+            yaw=k < 1.0,
             throttle_lower=c_used > c,
             throttle_upper=c_used < c,
         )

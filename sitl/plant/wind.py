@@ -78,22 +78,23 @@ class StepForce:
 
 
 class RampForce:
-    """0 before ``start_s``, rising linearly to F over ``duration_s``, then F."""
+    """0 before ``start_s``, rising linearly to F over ``duration_s``, then F (0 s: a step)."""
 
     __slots__ = ("force", "start_s", "duration_s")
 
     def __init__(self, force_ned, start_s: float, duration_s: float):
-        if not duration_s > 0.0:
-            raise ValueError(f"ramp duration must be > 0 s, got {duration_s}")
+        if not duration_s >= 0.0:
+            raise ValueError(f"ramp duration must be >= 0 s, got {duration_s}")
         self.force = _vec3(force_ned, "force")
         self.start_s = float(start_s)
         self.duration_s = float(duration_s)
 
     def force_n(self, t: float) -> Vec3:
-        x = (t - self.start_s) / self.duration_s
-        if x <= 0.0:
+        if t < self.start_s:
             return ZERO
-        return self.force if x >= 1.0 else _scaled(self.force, x)
+        if t >= self.start_s + self.duration_s:
+            return self.force
+        return _scaled(self.force, (t - self.start_s) / self.duration_s)
 
 
 class OneMinusCosineGust:

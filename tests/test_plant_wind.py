@@ -1,0 +1,153 @@
+"""Wind force profiles, drag, Dryden turbulence and the WindModel interface (SPEC 3)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from stwind_companion.config import load_config
+
+from sitl.plant.wind import (
+    AdjustableForce,
+    AirVelocityWind,
+    ConstantForce,
+    DragModel,
+    DrydenTurbulence,
+    ForceWind,
+    OneMinusCosineGust,
+    RampForce,
+    SinusoidForce,
+    StepForce,
+    SumForce,
+    make_dryden,
+)
+
+CONFIG = load_config()
+F = (1.0, -4.0, 0.5)
+
+
+def test_step_and_ramp_values_at_known_times():
+    step = StepForce(F, 3.0)
+    assert step.force_n(2.999) == (0.0, 0.0, 0.0) and step.force_n(3.0) == F and step.force_n(50.0) == F
+    ramp = RampForce(F, 5.0, 2.0)
+    assert ramp.force_n(4.0) == (0.0, 0.0, 0.0)
+    assert ramp.force_n(5.5) == pytest.approx((0.25, -1.0, 0.125))
+    assert ramp.force_n(6.0) == pytest.approx((0.5, -2.0, 0.25))
+    assert ramp.force_n(7.0) == F and ramp.force_n(100.0) == F
+    assert RampForce(F, 1.0, 0.0).force_n(1.0) == F  # zero-length ramp: a step
+    with pytest.raises(ValueError):
+        RampForce(F, 0.0, -1.0)
+
+
+def test_one_minus_cosine_gust_is_the_full_pulse():
+    gust = OneMinusCosineGust((0.0, 5.0, 0.0), 2.0, 4.0)
+    assert gust.force_n(1.9) == (0.0, 0.0, 0.0)
+    assert gust.force_n(3.0) == pytest.approx((0.0, 2.5, 0.0))   # quarter period: half the peak
+    assert gust.force_n(4.0) == pytest.approx((0.0, 5.0, 0.0))   # peak at the middle
+    assert gust.force_n(5.0) == pytest.approx((0.0, 2.5, 0.0))
+    assert gust.force_n(6.0) == (0.0, 0.0, 0.0) and gust.force_n(9.0) == (0.0, 0.0, 0.0)
+
+
+def test_sinusoid_and_sum():
+    sine = SinusoidForce((0.0, 2.0, 0.0), 0.5, offset_ned=(1.0, 0.0, 0.0))
+    assert sine.force_n(0.5) == pytest.approx((1.0, 2.0, 0.0))    # sin(pi/2)
+    assert sine.force_n(1.5) == pytest.approx((1.0, -2.0, 0.0))
+    total = SumForce(ConstantForce((0.1, 0.2, 0.3)), StepForce((1.0, 0.0, 0.0), 1.0), sine)
+    assert total.force_n(0.5) == pytest.approx((1.1, 2.2, 0.3))
+    assert total.force_n(1.5) == pytest.approx((2.1, -1.8, 0.3))
+
+
+def test_adjustable_force_ramps_from_the_force_acting_then():
+    live = AdjustableForce((0.0, 1.0, 0.0))
+    assert live.force_n(10.0) == (0.0, 1.0, 0.0)
+    live.set((0.0, 3.0, 0.0), t=10.0, ramp_s=2.0)
+    assert live.force_n(9.0) == pytest.approx((0.0, 1.0, 0.0))
+    assert live.force_n(11.0) == pytest.approx((0.0, 2.0, 0.0))
+    assert live.force_n(12.5) == (0.0, 3.0, 0.0)
+    live.set((0.0, -1.0, 0.0), t=13.0)
+    assert live.force_n(13.0) == (0.0, -1.0, 0.0)
+
+
+def test_drag_force_and_its_inverse():
+    drag = DragModel.from_config(CONFIG.sim.drag)
+    c1, c2 = CONFIG.sim.drag.linear_n_per_m_s, CONFIG.sim.drag.quadratic_n_per_m2_s2
+    force = drag.force_n((3.0, -4.0, 0.0))  # |v_air| = 5 m/s
+    assert force == pytest.approx((-(c1 + 5 * c2) * 3.0, (c1 + 5 * c2) * 4.0, 0.0))
+    for f in (0.2, 5.0):
+        speed = drag.wind_speed_for_force(f)
+        assert c1 * speed + c2 * speed**2 == pytest.approx(f)
+    assert DragModel(0.5, 0.0).wind_speed_for_force(2.0) == pytest.approx(4.0)
+
+
+def test_force_wind_reports_force_and_equivalent_wind():
+    drag = DragModel.from_config(CONFIG.sim.drag)
+    wind = ForceWind(RampForce((0.0, 5.0, 0.0), 0.0, 2.0), drag)
+    f = wind.update(1.0, 0.0025, (0.0, 0.0, -2.0), (0.1, 0.0, 0.0))
+    assert f == pytest.approx((0.0, 2.5, 0.0)) and wind.force_n == f
+    speed = drag.wind_speed_for_force(2.5)
+    assert wind.wind_velocity_ned == pytest.approx((0.0, speed, 0.0))
+    assert wind.air_velocity_ned == pytest.approx((0.1, -speed, 0.0))
+
+
+def test_air_velocity_wind_pushes_downwind_and_follows_live_changes():
+    drag = DragModel.from_config(CONFIG.sim.drag)
+    wind = AirVelocityWind((0.0, 0.0, 0.0), drag, None, mean_time_constant_s=1.0)
+    wind.set_mean_wind(8.0, 270.0)  # from the west: blows east
+    dt = 0.0025
+    wind.update(0.0, dt, (0.0, 0.0, -2.0), (0.0, 0.0, 0.0))
+    assert wind.wind_velocity_ned[1] == pytest.approx(8.0 * (1.0 - math.exp(-dt)), rel=1e-9)
+    for i in range(1, 4000):  # 10 s = 10 time constants
+        f = wind.update(i * dt, dt, (0.0, 0.0, -2.0), (0.0, 0.0, 0.0))
+    assert wind.wind_velocity_ned == pytest.approx((0.0, 8.0, 0.0), abs=1e-3)
+    expected = CONFIG.sim.drag.linear_n_per_m_s * 8.0 + CONFIG.sim.drag.quadratic_n_per_m2_s2 * 64.0
+    assert f[1] == pytest.approx(expected, rel=1e-3) and abs(f[0]) < 1e-9
+    # a vehicle drifting with the air feels nothing
+    steady = AirVelocityWind((0.0, 8.0, 0.0), drag, None)
+    assert steady.update(0.0, dt, (0.0, 0.0, -2.0), (0.0, 8.0, 0.0)) == (0.0, 0.0, 0.0)
+    assert steady.air_velocity_ned == (0.0, 0.0, 0.0)
+
+
+def _sampled_std(turbulence: DrydenTurbulence, dt: float, altitude_m: float, airspeed: float, duration_s: float):
+    n = int(duration_s / dt)
+    out = np.empty((n, 3))
+    for i in range(n):
+        out[i] = turbulence.update(dt, altitude_m, airspeed)
+    return out.std(axis=0)
+
+
+def test_dryden_scales_follow_mil_f_8785c():
+    d = DrydenTurbulence(10.0, np.random.default_rng(0), 1.0, 3.048)
+    h_ft = 10.0 / 0.3048
+    l_u, l_w, sigma_u, sigma_w = d.scales(10.0)
+    assert l_w == pytest.approx(10.0)
+    assert l_u == pytest.approx(h_ft / (0.177 + 0.000823 * h_ft) ** 1.2 * 0.3048)
+    assert sigma_w == pytest.approx(1.0)
+    assert sigma_u == pytest.approx(1.0 / (0.177 + 0.000823 * h_ft) ** 0.4)
+    assert d.scales(0.5) == d.scales(3.048)  # below 10 ft: the 10 ft scales
+
+
+def test_dryden_sampled_std_is_sigma():
+    """Driven by N(0, pi/dt), the sampled output has std sigma (not sigma/sqrt(pi))."""
+    d = DrydenTurbulence(10.0, np.random.default_rng(3), 1.0, 3.048)
+    _, _, sigma_u, sigma_w = d.scales(10.0)
+    # V = 15 m/s: correlation times 4.5 s (u) and 0.7 s (w), so 3000 s gives ~3 % accuracy
+    std = _sampled_std(d, 0.01, 10.0, 15.0, 3000.0)
+    assert std[0] == pytest.approx(sigma_u, rel=0.10)
+    assert std[1] == pytest.approx(sigma_u, rel=0.10)
+    assert std[2] == pytest.approx(sigma_w, rel=0.10)
+    # at the physics step (400 Hz) the driving noise scales with 1/sqrt(dt) too
+    d = DrydenTurbulence(10.0, np.random.default_rng(4), 1.0, 3.048)
+    std = _sampled_std(d, 1.0 / CONFIG.sim.physics_rate_hz, 10.0, 20.0, 300.0)
+    assert std[2] == pytest.approx(sigma_w, rel=0.10)
+
+
+def test_turbulence_is_reproducible_from_its_seed():
+    def run(seed):
+        wind = AirVelocityWind((0.0, 3.0, 0.0), DragModel.from_config(CONFIG.sim.drag), make_dryden(CONFIG, 3.0, seed))
+        return [wind.update(i * 0.0025, 0.0025, (0.0, 0.0, -2.0), (0.0, 0.0, 0.0)) for i in range(500)]
+
+    a, b, c = run(5), run(5), run(6)
+    assert a == b and a != c
+    assert len({f for f in a}) > 400  # it does vary
