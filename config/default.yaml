@@ -285,6 +285,9 @@ mavlink:                            # the companion's MAVLink link (issue 6; ref
     attitude_target_hz: 10.0        # echo of the flown target (thrust while the autopilot flies)
     sys_status_hz: 1.0              # battery and sensor health, logged
     global_position_int_hz: 5.0     # altitude above home, logged (ground-station view)
+    # NAMED_VALUE_FLOAT: the fake autopilot's TRUE wind force (SIM_WF_N / SIM_WF_E), for
+    # scoring the estimate in simulation; 0 on a real vehicle, which has no such truth.
+    sim_truth_hz: 0.0
 
 link:                               # telemetry loss (issue 6)
   # No valid LOCAL_POSITION_NED for timeout_s -> stop commanding (ArduCopter's
@@ -358,3 +361,28 @@ logging:                            # flight logs (issue 6)
   tlog: true                        # raw MAVLink both ways (.tlog: pymavlink, MAVExplorer)
   csv: true                         # per-cycle table: state, reference, command, wind, alarm
   status_period_s: 1.0              # s of wall time between live status lines
+
+replay:                             # stwind-companion replay LOG: wind forces from flight logs (issue 3)
+  rate_hz: 50.0                     # Hz, fixed step the log is resampled onto (= controller.rate_hz: the observer's live step)
+  max_gap_s: 0.5                    # s, a longer hole in velocity, attitude or thrust restarts the observer
+  # Learn the ratio true/logged thrust from the vertical dynamics in flight (SPEC 4.5,
+  # thrust_scale section): logs report a stale hover throttle (0.39 in the shared SITL
+  # logs for a true ~0.367), which would scale F_hat by the same error.
+  learn_thrust_scale: true
+  hover_throttle: 0.0               # 0-1, overrides the log's CTUN.ThH / MOT_THST_HOVER; 0 = the log's own
+  # How alarm.* (set for vehicle.mass_kg and limits.angle_max_deg) apply to the logged
+  # vehicle: none = the same newtons; mass = the same m/s^2; capacity = the same
+  # fractions of m g tan(angle_max) with the log's ATC_ANGLE_MAX / ANGLE_MAX (SPEC 8).
+  threshold_scaling: capacity
+  tlog_thrust_source: auto          # auto (first present) | attitude_target | servo_output_raw | vfr_hud
+  param_defaults:                   # used, with a warning, when a log lacks the parameter
+    # MOT_THST_HOVER only as the starting point of the learned thrust scale (without
+    # learn_thrust_scale a log lacking it is an error): k corrects it within +-40 %.
+    mot_thst_hover: 0.35            # MOT_THST_HOVER, ArduCopter default
+    mot_thst_expo: 0.65             # MOT_THST_EXPO, ArduCopter default
+    mot_spin_min: 0.15              # MOT_SPIN_MIN
+    mot_spin_max: 0.95              # MOT_SPIN_MAX
+    mot_pwm_min: 1000.0             # us, MOT_PWM_MIN (0 in a log means RC3_MIN: 1000 on SITL)
+    mot_pwm_max: 2000.0             # us, MOT_PWM_MAX
+    motor_count: 4                  # motors on servo1..N when the log has no SERVOn_FUNCTION
+    angle_max_deg: 30.0             # deg, ATC_ANGLE_MAX (ANGLE_MAX 3000 cdeg before Copter 4.7)

@@ -19,6 +19,7 @@ from stwind_companion.config import ConfigError
 COMMANDS = (
     "stwind_companion.simulation.cli",
     "stwind_companion.bench",
+    "stwind_companion.replay.cli",
 )
 
 

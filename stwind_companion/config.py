@@ -353,6 +353,7 @@ class StreamRatesConfig:
     attitude_target_hz: float = num(ge=0, le=400)
     sys_status_hz: float = num(ge=0, le=50)
     global_position_int_hz: float = num(ge=0, le=400)
+    sim_truth_hz: float = num(ge=0, le=50)
 
 
 @dataclass(frozen=True)
@@ -467,6 +468,7 @@ class LoggingConfig:
 class ReplayParamDefaults:
     """ArduCopter's defaults for the parameters a log may lack (issue 3, replay)."""
 
+    mot_thst_hover: float = num(ge=0.125, le=0.6875)
     mot_thst_expo: float = num(ge=-1, le=1)
     mot_spin_min: float = num(ge=0, lt=1)
     mot_spin_max: float = num(gt=0, le=1)
@@ -503,6 +505,7 @@ class Config:
     supervisor: SupervisorConfig
     mission: MissionConfig
     logging: LoggingConfig
+    replay: ReplayConfig
     source_files: tuple[str, ...] = ()
 
 
