@@ -60,9 +60,14 @@ controller:
     # rate); beta -> epsilon (beta_i = 2 epsilon alpha_i, the integral gain's scale).
     # mu (not in the table) must exceed the sampled STA's accuracy at 50 Hz or alpha winds
     # up without end (control_anchors 1a); alpha is clamped to [alpha_min, alpha_max].
-    x: {lambda: 2.5, omega: 4.1, eta: 1.03, epsilon: 0.5, mu: 0.05, alpha_min: 0.1, alpha_max: 20.0, alpha_initial: 1.25}
-    y: {lambda: 2.5, omega: 4.1, eta: 1.03, epsilon: 0.5, mu: 0.05, alpha_min: 0.1, alpha_max: 20.0, alpha_initial: 1.25}
-    z: {lambda: 5.0, omega: 6.8, eta: 3.25, epsilon: 0.8, mu: 0.05, alpha_min: 0.1, alpha_max: 30.0, alpha_initial: 3.12}
+    # alpha_max (not in the table) is what keeps this baseline flying: on this plant the
+    # STA's sqrt term limit-cycles against the attitude lag for alpha >~ 2.5 (lambda 2.5),
+    # the adaptation reads that limit cycle as |sigma| > mu and winds alpha up until the
+    # vehicle is lost (seen with alpha_max 5-20 on paper-circle). sat(sigma/eps) in place
+    # of sgn, as the paper does for its own laws (eq. 54).
+    x: {lambda: 2.5, omega: 4.1, eta: 1.03, epsilon: 0.5, mu: 0.05, alpha_min: 0.1, alpha_max: 2.0, alpha_initial: 1.25, sat_eps_m_s: 0.05}
+    y: {lambda: 2.5, omega: 4.1, eta: 1.03, epsilon: 0.5, mu: 0.05, alpha_min: 0.1, alpha_max: 2.0, alpha_initial: 1.25, sat_eps_m_s: 0.05}
+    z: {lambda: 5.0, omega: 6.8, eta: 3.25, epsilon: 0.8, mu: 0.05, alpha_min: 0.1, alpha_max: 6.0, alpha_initial: 3.12, sat_eps_m_s: 0.05}
 
   pid:                              # SPEC 5: ArduCopter AC_PosControl defaults, in SI
     pos_xy_p: 1.0                   # 1/s        (PSC_POSXY_P 1.0)

@@ -107,6 +107,7 @@ class AdaptiveAxisGains:
     alpha_min: float = num(gt=0)
     alpha_max: float = num(gt=0)
     alpha_initial: float = num(gt=0)
+    sat_eps_m_s: float = num(ge=0)
 
 
 @dataclass(frozen=True)

@@ -160,7 +160,7 @@ def _sliding_laws(config) -> tuple[SlidingModeAxis, SlidingModeAxis, SlidingMode
 
 def _adaptive_law(g) -> SlidingModeAxis:
     gains = AdaptiveGains(g.omega, g.eta, g.epsilon, g.mu, g.alpha_min, g.alpha_max, g.alpha_initial)
-    return SlidingModeAxis(g.lambda_, 0.0, 0.5, 0.0, 0.0, 0.0, adaptive=gains)
+    return SlidingModeAxis(g.lambda_, 0.0, 0.5, 0.0, 0.0, g.sat_eps_m_s, adaptive=gains)
 
 
 def _pid_laws(config) -> tuple[PidAxis, PidAxis, PidAxis]:

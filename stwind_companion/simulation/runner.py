@@ -63,10 +63,11 @@ def build_wind(spec: WindSpec, config, seed: int):
         force = (spec.magnitude_n * dx, spec.magnitude_n * dy, 0.0)
         return wind.ForceWind(wind.RampForce(force, spec.start_s, spec.ramp_s))
     if spec.kind == "air":
-        speed = wind.air_speed_for_drag_force(spec.magnitude_n, config.sim.drag)
-        return wind.AirVelocityWind(
-            (speed * dx, speed * dy, 0.0), config.sim.drag, turbulence=spec.turbulence, seed=seed
-        )
+        drag = wind.DragModel.from_config(config.sim.drag)
+        speed = drag.wind_speed_for_force(spec.magnitude_n)
+        # Dryden's W20 (wind at 20 ft) taken as the mean wind itself at these heights.
+        turbulence = wind.make_dryden(config, speed, seed) if spec.turbulence else None
+        return wind.AirVelocityWind((speed * dx, speed * dy, 0.0), drag, turbulence)
     raise ValueError(f"unknown wind kind {spec.kind!r}")
 
 
