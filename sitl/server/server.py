@@ -26,10 +26,13 @@ steps its controller on telemetry timestamps (SPEC 4) runs unchanged at any spee
   setpoints (a SET_ATTITUDE_TARGET or SET_POSITION_TARGET_LOCAL_NED arrived within the
   last ``LOCKSTEP_ACTIVE_S`` of sim time), the loop waits until the next setpoint
   arrives, or ``autopilot.lockstep_timeout_s`` of wall time has passed, before it
-  advances. A companion that answers each position sample is then flown exactly one
+  advances; after a timeout it free-runs again until the next setpoint (a client that
+  stops streaming costs one timeout, not one per sample). A companion that answers each position sample is then flown exactly one
   control period later, as fast as both can compute, and the run is repeatable bit
   for bit (noise off, or from its seed). With no setpoint stream (boot, arming, ground
-  station use) it free-runs, capped at ``speedup`` if one is given.
+  station use) it free-runs, capped at ``speedup`` if one is given. Since samples pile up
+  in the socket while it free-runs, a lock-step client should answer the NEWEST
+  LOCAL_POSITION_NED it has (drain its socket), as SPEC 4.5 asks of the companion anyway.
 - ``on_step`` (Python only): called in the loop thread after every period with the
   server, to record truth or inject faults at exact sim times; :meth:`call` runs a
   function in the loop thread between periods (thread-safe access to the firmware).
@@ -269,6 +272,7 @@ class FakeAutopilot:
         sim0 = fw.time_boot_s
         waiting_since: float | None = None
         awaited = 0
+        timed_out_at = -1  # setpoint count at the last timeout: the stream has stopped
         timeout = self.config.autopilot.lockstep_timeout_s
         while not self._stop.is_set():
             self._service(fw.time_boot_s)
@@ -277,6 +281,7 @@ class FakeAutopilot:
                     waiting_since = None
                 elif time.perf_counter() - waiting_since > timeout:
                     waiting_since = None
+                    timed_out_at = awaited
                     self.lockstep_timeouts += 1
                 else:
                     self._idle(0.0002)
@@ -293,7 +298,8 @@ class FakeAutopilot:
             position_sent = self._after_step()
             if self.on_step is not None:
                 self.on_step(self)
-            if self.lockstep and position_sent and fw.time_boot_s - self.handler.last_setpoint_s < LOCKSTEP_ACTIVE_S:
+            streaming = fw.time_boot_s - self.handler.last_setpoint_s < LOCKSTEP_ACTIVE_S and self.handler.setpoints > timed_out_at
+            if self.lockstep and position_sent and streaming:
                 waiting_since = time.perf_counter()
                 awaited = self.handler.setpoints
                 self.lockstep_waits += 1

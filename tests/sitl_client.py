@@ -1,0 +1,85 @@
+"""A plain pymavlink client for the fake autopilot's tests (not the project's MAVLink layer).
+
+Everything here is bounded in wall time and reasons in SIM time (``time_boot_ms``).
+"""
+
+from __future__ import annotations
+
+import os
+import time
+
+os.environ.setdefault("MAVLINK20", "1")
+from pymavlink import mavutil  # noqa: E402
+from pymavlink.dialects.v20 import ardupilotmega as mavlink  # noqa: E402
+
+from stwind_companion.config import load_config  # noqa: E402
+
+FAST_BOOT = {"ready_s": 0.5, "ekf_attitude_s": 1.0, "gps_detected_s": 1.5, "ekf_origin_s": 2.0, "arm_ready_s": 2.5, "ekf_position_s": 4.0}
+"""A start-up timeline 10x shorter than ArduCopter's, same order of events."""
+
+
+def fast_config(**autopilot):
+    """Default config with the short boot timeline and ``autopilot`` overrides."""
+    section = {"boot": dict(FAST_BOOT)}
+    section.update(autopilot)
+    return load_config(overrides={"autopilot": section})
+
+
+class Client:
+    """A ground station on ``udpout:127.0.0.1:<port>`` (sysid 255, compid 190)."""
+
+    def __init__(self, port: int, key: bytes | None = None, sysid: int = 255, compid: int = 190):
+        self.conn = mavutil.mavlink_connection(f"udpout:127.0.0.1:{port}", source_system=sysid, source_component=compid, dialect="ardupilotmega")
+        self.conn.mav = mavlink.MAVLink(self.conn, srcSystem=sysid, srcComponent=compid)
+        self.conn.mav.robust_parsing = True
+        if key is not None:
+            self.conn.setup_signing(key, sign_outgoing=True)
+        self.mav = self.conn.mav
+        self.texts: list[str] = []
+        self.heartbeat()
+
+    def close(self) -> None:
+        self.conn.close()
+
+    def heartbeat(self) -> None:
+        self.mav.heartbeat_send(mavlink.MAV_TYPE_GCS, mavlink.MAV_AUTOPILOT_INVALID, 0, 0, mavlink.MAV_STATE_ACTIVE)
+
+    def recv(self, types=None, timeout_s: float = 5.0, condition=None):
+        """Next message of ``types`` (all if None) within ``timeout_s`` wall; None if none."""
+        deadline = time.monotonic() + timeout_s
+        if isinstance(types, str):
+            types = [types]
+        while time.monotonic() < deadline:
+            msg = self.conn.recv_match(blocking=True, timeout=max(0.001, min(0.2, deadline - time.monotonic())))
+            if msg is None:
+                continue
+            if msg.get_type() == "STATUSTEXT":
+                self.texts.append(msg.text)
+            if (types is None or msg.get_type() in types) and (condition is None or condition(msg)):
+                return msg
+        return None
+
+    def command(self, command: int, *params: float, timeout_s: float = 5.0):
+        """COMMAND_LONG to (1, 1); returns the matching COMMAND_ACK.result (None if none)."""
+        p = list(params) + [0.0] * (7 - len(params))
+        self.mav.command_long_send(1, 1, command, 0, *p)
+        ack = self.recv("COMMAND_ACK", timeout_s, lambda m: m.command == command)
+        return None if ack is None else ack.result
+
+    def set_mode(self, mode: int):
+        return self.command(mavlink.MAV_CMD_DO_SET_MODE, mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, mode)
+
+    def set_rate(self, msg_id: int, hz: float):
+        return self.command(mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, msg_id, 1e6 / hz if hz > 0 else -1)
+
+    def wait_heartbeat(self, condition, timeout_s: float = 10.0):
+        return self.recv("HEARTBEAT", timeout_s, condition)
+
+    def attitude(self, q, thrust: float, type_mask: int = 7, rates=(0.0, 0.0, 0.0)) -> None:
+        self.mav.set_attitude_target_send(0, 1, 1, type_mask, list(q), *rates, thrust)
+
+    def position(self, ref, type_mask: int = 2048) -> None:
+        """SET_POSITION_TARGET_LOCAL_NED with position, velocity and acceleration."""
+        self.mav.set_position_target_local_ned_send(
+            0, 1, 1, mavlink.MAV_FRAME_LOCAL_NED, type_mask, *ref.position_ned, *ref.velocity_ned, *ref.acceleration_ned, ref.yaw, 0.0
+        )

@@ -1,0 +1,331 @@
+"""The fake ArduCopter seen by a plain pymavlink ground station over loopback (issue 5).
+
+Identity, modes, arming, take-off / LAND / disarm timings, parameters, message
+intervals, signing, fuzz and fault injection. Times are SIM times from time_boot_ms.
+"""
+
+from __future__ import annotations
+
+import math
+import random
+import time
+
+import pytest
+
+from sitl_client import Client, fast_config, mavlink
+from sitl.server import FakeAutopilot
+
+HEALTHY_GPS_FLAGS = 831  # 1|2|4|8|16|32|256|512 (autotest wait_ekf_happy)
+
+
+@pytest.fixture
+def vehicle():
+    """A vehicle booting on the ground (short timeline), free-running lock-step."""
+    fa = FakeAutopilot(fast_config(), ["udpin:127.0.0.1:0"], lockstep=True).start()
+    client = Client(fa.port)
+    yield fa, client
+    client.close()
+    fa.stop()
+    assert fa.error is None
+
+
+def _sim_s(msg) -> float:
+    return msg.time_boot_ms / 1000.0
+
+
+def test_heartbeat_identity_and_nothing_streamed_until_asked():
+    with FakeAutopilot(fast_config(), ["udpin:127.0.0.1:0"], speedup=40.0) as fa:
+        c = Client(fa.port)
+        hb = c.wait_heartbeat(lambda m: m.system_status == mavlink.MAV_STATE_STANDBY)
+        assert hb is not None
+        assert (hb.type, hb.autopilot, hb.custom_mode) == (mavlink.MAV_TYPE_QUADROTOR, mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA, 0)
+        assert hb.base_mode & 0b1010001 == 0b1010001 and not hb.base_mode & 128  # 1|16|64, disarmed
+        assert (hb.get_srcSystem(), hb.get_srcComponent()) == (1, 1)
+        assert c.conn.flightmode == "STABILIZE" and not c.conn.motors_armed()
+        # About 6 s of sim time with no request: only HEARTBEAT, STATUSTEXT, TIMESYNC.
+        t_end = time.monotonic() + 0.15
+        seen = set()
+        while time.monotonic() < t_end:
+            m = c.recv(timeout_s=0.05)
+            if m is not None:
+                seen.add(m.get_type())
+        assert seen <= {"HEARTBEAT", "STATUSTEXT", "TIMESYNC"} and "HEARTBEAT" in seen
+        c.close()
+
+
+def test_mode_changes_acks_and_texts(vehicle):
+    fa, c = vehicle
+    assert c.set_mode(4) == mavlink.MAV_RESULT_ACCEPTED  # disarmed: allowed without position
+    assert c.wait_heartbeat(lambda m: m.custom_mode == 4) is not None and c.conn.flightmode == "GUIDED"
+    assert c.set_mode(99) == mavlink.MAV_RESULT_FAILED
+    assert c.recv("STATUSTEXT", 2.0, lambda m: m.text.startswith("No such mode")) is not None
+    # DO_SET_MODE without MAV_MODE_FLAG_CUSTOM_MODE_ENABLED is DENIED.
+    assert c.command(mavlink.MAV_CMD_DO_SET_MODE, 0, 9) == mavlink.MAV_RESULT_DENIED
+    # The legacy SET_MODE message changes the mode but gets no ACK (observed).
+    c.mav.set_mode_send(1, mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, 20)
+    assert c.wait_heartbeat(lambda m: m.custom_mode == 20) is not None
+    assert c.recv("COMMAND_ACK", 0.3) is None
+    assert c.command(12345) == mavlink.MAV_RESULT_UNSUPPORTED
+
+
+def test_mode_change_fails_armed_without_position():
+    cfg = fast_config(boot={"ready_s": 0.5, "ekf_attitude_s": 1.0, "gps_detected_s": 1.5, "ekf_origin_s": 2.0, "arm_ready_s": 2.5, "ekf_position_s": 30.0})
+    with FakeAutopilot(cfg, ["udpin:127.0.0.1:0"], speedup=20.0) as fa:
+        c = Client(fa.port)
+        assert fa.wait_sim_time(3.0, 5.0)
+        assert c.set_mode(0) == mavlink.MAV_RESULT_ACCEPTED
+        assert c.command(mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1) == mavlink.MAV_RESULT_ACCEPTED  # STABILIZE needs no position
+        assert c.set_mode(4) == mavlink.MAV_RESULT_FAILED
+        assert c.recv("STATUSTEXT", 2.0, lambda m: m.text == "Mode change failed: GUIDED requires position") is not None
+        assert c.set_mode(20) == mavlink.MAV_RESULT_ACCEPTED  # GUIDED_NOGPS needs none
+        assert c.command(mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 0) == mavlink.MAV_RESULT_ACCEPTED  # landed: disarm allowed
+        assert fa.wait_sim_time(fa.firmware.time_boot_s + 0.5)
+        assert not fa.firmware.armed
+        c.close()
+
+
+def test_arm_refused_before_ekf_then_takeoff_hold_land_disarm(vehicle):
+    fa, c = vehicle
+    assert c.set_rate(mavlink.MAVLINK_MSG_ID_EKF_STATUS_REPORT, 10) == mavlink.MAV_RESULT_ACCEPTED
+    assert c.set_rate(mavlink.MAVLINK_MSG_ID_LOCAL_POSITION_NED, 20) == mavlink.MAV_RESULT_ACCEPTED
+    assert c.set_mode(4) == mavlink.MAV_RESULT_ACCEPTED
+    assert c.command(mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1) == mavlink.MAV_RESULT_FAILED
+    assert c.recv("STATUSTEXT", 2.0, lambda m: m.text.startswith("PreArm: ")) is not None
+    ekf = c.recv("EKF_STATUS_REPORT", 10.0, lambda m: m.flags & HEALTHY_GPS_FLAGS == HEALTHY_GPS_FLAGS and not m.flags & 1152)
+    assert ekf is not None
+    assert c.command(mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1) == mavlink.MAV_RESULT_ACCEPTED
+    assert c.wait_heartbeat(lambda m: m.base_mode & 128) is not None and c.conn.motors_armed()
+
+    t_cmd = fa.firmware.time_boot_s
+    assert c.command(mavlink.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, 0, 0, 2.0) == mavlink.MAV_RESULT_ACCEPTED
+    lpn = c.recv("LOCAL_POSITION_NED", 20.0, lambda m: m.z < -1.95)
+    assert lpn is not None
+    climb_s = _sim_s(lpn) - t_cmd
+    assert 4.0 < climb_s < 8.0  # real ArduCopter: 5.5 s from the command (reference flight)
+    hold = [c.recv("LOCAL_POSITION_NED", 2.0) for _ in range(100)]  # 5 s at 20 Hz
+    assert max(abs(m.z + 2.0) for m in hold) < 0.1
+    assert max(math.hypot(m.x, m.y) for m in hold) < 0.1
+
+    assert c.set_mode(9) == mavlink.MAV_RESULT_ACCEPTED
+    upper = c.recv("LOCAL_POSITION_NED", 10.0, lambda m: m.z > -1.5)
+    lower = c.recv("LOCAL_POSITION_NED", 10.0, lambda m: m.z > -0.5)
+    rate = (lower.z - upper.z) / (_sim_s(lower) - _sim_s(upper))
+    assert rate == pytest.approx(0.5, abs=0.05)  # LAND_SPEED 50 cm/s
+    touchdown = c.recv("LOCAL_POSITION_NED", 10.0, lambda m: m.z > -0.01)
+    disarmed = c.wait_heartbeat(lambda m: not m.base_mode & 128, 20.0)
+    assert disarmed is not None and c.conn.flightmode == "LAND"
+    delay = fa.firmware.time_boot_s - _sim_s(touchdown)
+    assert 1.5 < delay < 3.5  # observed: disarmed ~2 s after touchdown (+ up to 1 s heartbeat period)
+    assert fa.plant.on_ground
+
+
+def test_parameters_read_set_list(vehicle):
+    fa, c = vehicle
+    c.mav.param_request_read_send(1, 1, b"GUID_TIMEOUT", -1)
+    pv = c.recv("PARAM_VALUE", 2.0, lambda m: m.param_id == "GUID_TIMEOUT")
+    assert pv.param_value == pytest.approx(3.0) and pv.param_index == fa.firmware.params.index_of("GUID_TIMEOUT")
+    c.mav.param_set_send(1, 1, b"ANGLE_MAX", 3000.0, mavlink.MAV_PARAM_TYPE_INT16)
+    pv = c.recv("PARAM_VALUE", 2.0, lambda m: m.param_id == "ANGLE_MAX")
+    assert pv.param_value == 3000.0 and pv.param_index == 65535
+    assert fa.call(lambda: fa.firmware.pid.angle_max_rad) == pytest.approx(math.radians(30.0))
+    c.mav.param_request_read_send(1, 1, b"NO_SUCH_PARAM", -1)
+    assert c.recv("PARAM_VALUE", 0.5) is None  # no reply for an unknown name (observed)
+    c.mav.param_request_list_send(1, 1)
+    values = {}
+    while (m := c.recv("PARAM_VALUE", 1.0)) is not None:
+        values[m.param_id] = (m.param_index, m.param_count)
+        if len(values) == m.param_count:
+            break
+    count = len(fa.firmware.params)
+    assert len(values) == count and sorted(i for i, _ in values.values()) == list(range(count))
+    for name in ("GUID_OPTIONS", "GUID_TIMEOUT", "ANGLE_MAX", "LAND_SPEED", "DISARM_DELAY", "MOT_THST_EXPO", "MOT_THST_HOVER",
+                 "WPNAV_SPEED_UP", "WPNAV_SPEED_DN", "SIM_WIND_SPD", "SIM_WIND_DIR", "SIM_WIND_TURB", "SIM_WIND_FORCE", "SIM_WIND_FDIR"):
+        assert name in values
+    c.mav.param_set_send(1, 1, b"SIM_WIND_FORCE", 3.0, mavlink.MAV_PARAM_TYPE_REAL32)
+    assert c.recv("PARAM_VALUE", 2.0, lambda m: m.param_id == "SIM_WIND_FORCE") is not None
+    assert fa.wait_sim_time(fa.firmware.time_boot_s + 0.1)
+    fx, fy, _ = fa.plant.wind_force_n
+    assert fx == pytest.approx(0.0, abs=1e-9) and fy == pytest.approx(3.0)  # SIM_WIND_FDIR 90: east
+
+
+def _rate_hz(c, msg_type: str, sim_span_s: float) -> float:
+    first = c.recv(msg_type, 3.0)
+    last, n = first, 0
+    while _sim_s(last) - _sim_s(first) < sim_span_s:
+        last = c.recv(msg_type, 3.0)
+        n += 1
+    return n / (_sim_s(last) - _sim_s(first))
+
+
+def test_message_intervals_change_rates_in_sim_time(vehicle):
+    fa, c = vehicle
+    assert c.set_rate(mavlink.MAVLINK_MSG_ID_ATTITUDE, 50) == mavlink.MAV_RESULT_ACCEPTED
+    assert _rate_hz(c, "ATTITUDE", 2.0) == pytest.approx(50.0, rel=0.03)
+    assert c.set_rate(mavlink.MAVLINK_MSG_ID_ATTITUDE, 10) == mavlink.MAV_RESULT_ACCEPTED
+    c.recv("ATTITUDE", 1.0)
+    assert _rate_hz(c, "ATTITUDE", 2.0) == pytest.approx(10.0, rel=0.03)
+    c.mav.command_long_send(1, 1, mavlink.MAV_CMD_GET_MESSAGE_INTERVAL, 0, mavlink.MAVLINK_MSG_ID_ATTITUDE, 0, 0, 0, 0, 0, 0)
+    assert c.recv("MESSAGE_INTERVAL", 2.0).interval_us == 100000
+    assert c.set_rate(12345, 10) == mavlink.MAV_RESULT_DENIED  # no such message
+    assert c.command(mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, 30, 1000) == mavlink.MAV_RESULT_DENIED  # 1 kHz: too fast
+    assert c.command(mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, 30, 20000, 1) == mavlink.MAV_RESULT_DENIED  # param3 != 0
+    assert c.command(mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, 30, -2) == mavlink.MAV_RESULT_DENIED
+    assert c.set_rate(mavlink.MAVLINK_MSG_ID_ATTITUDE, 0) == mavlink.MAV_RESULT_ACCEPTED  # -1: stop
+    t_stop = fa.firmware.time_boot_s
+    c.recv("ATTITUDE", 0.2)  # one may have been in flight
+    hb = c.wait_heartbeat(lambda m: fa.firmware.time_boot_s > t_stop + 2.0)
+    assert hb is not None and c.recv("ATTITUDE", 0.2) is None
+    # REQUEST_DATA_STREAM: the POSITION group at 5 Hz.
+    c.mav.request_data_stream_send(1, 1, mavlink.MAV_DATA_STREAM_POSITION, 5, 1)
+    assert _rate_hz(c, "GLOBAL_POSITION_INT", 2.0) == pytest.approx(5.0, rel=0.05)
+
+
+def test_local_position_only_once_ekf_has_position():
+    with FakeAutopilot(fast_config(), ["udpin:127.0.0.1:0"], speedup=20.0) as fa:
+        c = Client(fa.port)
+        c.set_rate(mavlink.MAVLINK_MSG_ID_LOCAL_POSITION_NED, 10)
+        c.set_rate(mavlink.MAVLINK_MSG_ID_GLOBAL_POSITION_INT, 10)
+        gpi = c.recv("GLOBAL_POSITION_INT", 5.0)
+        lpn = c.recv("LOCAL_POSITION_NED", 5.0)
+        boot = fa.config.autopilot.boot
+        assert _sim_s(gpi) < boot.ekf_position_s <= _sim_s(lpn) < boot.ekf_position_s + 0.2
+        c.close()
+
+
+def test_signing_drops_unsigned_setpoints_and_flies_signed():
+    key = bytes(range(32))
+    with FakeAutopilot(fast_config(), ["udpin:127.0.0.1:0"], speedup=10.0, airborne=True, signing_key=key) as fa:
+        unsigned = Client(fa.port)
+        hb = unsigned.recv("HEARTBEAT", 3.0)
+        assert hb is not None and hb._header.incompat_flags & mavlink.MAVLINK_IFLAG_SIGNED  # telemetry is signed
+        q_nose_down = (math.cos(math.radians(-7.5)), 0.0, math.sin(math.radians(-7.5)), 0.0)  # pitch -15 deg
+        t0 = fa.firmware.time_boot_s
+        while fa.firmware.time_boot_s < t0 + 1.5:
+            unsigned.attitude(q_nose_down, 0.5)
+            time.sleep(0.004)
+        assert abs(fa.plant.truth.velocity_ned[0]) < 0.05 and abs(fa.plant.truth.pitch) < math.radians(1.0)
+        assert unsigned.command(mavlink.MAV_CMD_DO_SET_MODE, 1, 9, timeout_s=0.5) is None  # unsigned command ignored
+        signed = Client(fa.port, key=key)
+        t0 = fa.firmware.time_boot_s
+        while fa.firmware.time_boot_s < t0 + 1.5:
+            signed.attitude(q_nose_down, 0.5)
+            time.sleep(0.004)
+        assert fa.plant.truth.velocity_ned[0] > 1.0 and fa.plant.truth.pitch < math.radians(-10.0)
+        assert signed.set_mode(5) == mavlink.MAV_RESULT_ACCEPTED
+        unsigned.close()
+        signed.close()
+
+
+def _random_message(rng: random.Random, mav):
+    """A valid MAVLink 2 message of a random type with random field values."""
+    names = [n for n in dir(mavlink) if n.startswith("MAVLink_") and n.endswith("_message")]
+    while True:
+        cls = getattr(mavlink, rng.choice(names))
+        if cls is mavlink.MAVLink_setup_signing_message or not hasattr(cls, "fieldnames") or not cls.fieldnames:
+            continue  # a random signing key would (rightly) lock the test client out
+        args = []
+        for name, ftype, length in zip(cls.fieldnames, cls.fieldtypes, cls.array_lengths or [0] * len(cls.fieldnames)):
+            def one():
+                if ftype == "char":
+                    return bytes(rng.randrange(32, 127) for _ in range(max(1, length)))
+                if ftype in ("float", "double"):
+                    return rng.choice([0.0, 1.0, -1.0, 1e9, float("nan"), float("inf"), rng.uniform(-1e4, 1e4)])
+                bits = {"int8_t": 7, "uint8_t": 8, "int16_t": 15, "uint16_t": 16, "int32_t": 31, "uint32_t": 32, "int64_t": 63, "uint64_t": 64}[ftype.replace("_mavlink_version", "")]
+                lo = -(2 ** bits) if ftype.startswith("int") else 0
+                return rng.randrange(lo, 2 ** bits)
+            if name in ("target_system",):
+                args.append(rng.choice([0, 1, 1, 7]))
+            elif ftype == "char":
+                args.append(one())
+            elif length:
+                args.append([one() for _ in range(length)])
+            else:
+                args.append(one())
+        try:
+            return cls(*args)
+        except (TypeError, ValueError, OverflowError):
+            continue
+
+
+def test_fuzz_random_bytes_and_nonsense_messages_never_stop_it():
+    rng = random.Random(5)
+    with FakeAutopilot(fast_config(), ["udpin:127.0.0.1:0"], speedup=20.0, airborne=True) as fa:
+        c = Client(fa.port)
+        sent = bad_packs = 0
+        t_end = time.monotonic() + 3.0
+        while time.monotonic() < t_end:
+            if rng.random() < 0.4:
+                c.conn.write(bytes(rng.randrange(256) for _ in range(rng.randrange(1, 300))))
+            else:
+                msg = _random_message(rng, c.mav)
+                try:
+                    c.mav.send(msg)
+                except Exception:  # noqa: BLE001 - some random values do not pack; that is the client's problem
+                    bad_packs += 1
+            sent += 1
+            if sent % 50 == 0:
+                time.sleep(0.002)
+        assert fa.running and fa.error is None
+        stats = fa.stats()
+        assert stats["bad_data"] > 100 and stats["received"] > 100
+        # Still answering: restore the default heartbeat rate (a nonsense message may
+        # have stopped it, as it would on ArduCopter), read a parameter, see a heartbeat.
+        assert c.command(mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, 0, 0) == mavlink.MAV_RESULT_ACCEPTED
+        assert c.recv("HEARTBEAT", 3.0) is not None
+        c.mav.param_request_read_send(1, 1, b"GUID_TIMEOUT", -1)
+        assert c.recv("PARAM_VALUE", 2.0, lambda m: m.param_id == "GUID_TIMEOUT") is not None
+        truth = fa.plant.truth
+        assert all(math.isfinite(v) for v in (*truth.position_ned, *truth.velocity_ned))
+        c.close()
+
+
+def test_fault_injection_drop_cut_latency_corrupt():
+    with FakeAutopilot(fast_config(), ["udpin:127.0.0.1:0"], speedup=20.0) as fa:
+        c = Client(fa.port)
+        assert c.set_rate(mavlink.MAVLINK_MSG_ID_ATTITUDE, 50) == mavlink.MAV_RESULT_ACCEPTED
+        fa.call(lambda: setattr(fa.faults, "drop_out_fraction", 0.5))
+        first = c.recv("ATTITUDE", 2.0)
+        n, last = 0, first
+        while _sim_s(last) - _sim_s(first) < 4.0:
+            last = c.recv("ATTITUDE", 2.0)
+            n += 1
+        assert 0.35 < n / 200.0 < 0.65  # half of 50 Hz x 4 s lost
+        fa.call(lambda: setattr(fa.faults, "drop_out_fraction", 0.0))
+        # A 2 s cut: no ATTITUDE stamped inside the window arrives.
+        start = fa.firmware.time_boot_s + 0.5
+        fa.call(lambda: fa.faults.cut_link(start, 2.0))
+        stamps = []
+        while not stamps or stamps[-1] < start + 3.0:
+            stamps.append(_sim_s(c.recv("ATTITUDE", 2.0)))
+        assert not [t for t in stamps if start + 0.02 < t < start + 2.0]
+        assert [t for t in stamps if t >= start + 2.0]
+        # Latency 0.5 s of sim time each way: an ACK takes at least 1 s of sim time.
+        fa.call(lambda: setattr(fa.faults, "latency_s", 0.5))
+        t0 = fa.firmware.time_boot_s
+        assert c.set_mode(4) == mavlink.MAV_RESULT_ACCEPTED
+        assert fa.firmware.time_boot_s - t0 >= 1.0
+        fa.call(lambda: setattr(fa.faults, "latency_s", 0.0))
+        # Corrupted bytes: the client's CRC check rejects some, the rest decode.
+        fa.call(lambda: setattr(fa.faults, "corrupt_out_fraction", 0.5))
+        good = [c.recv("ATTITUDE", 2.0) for _ in range(50)]
+        assert all(m is not None for m in good)
+        assert c.conn.mav.total_receive_errors > 10
+        c.close()
+
+
+def test_ekf_unhealthy_spell_triggers_failsafe_land_and_gps_glitch_flag():
+    with FakeAutopilot(fast_config(), ["udpin:127.0.0.1:0"], speedup=20.0, airborne=True) as fa:
+        c = Client(fa.port)
+        c.set_rate(mavlink.MAVLINK_MSG_ID_EKF_STATUS_REPORT, 10)
+        fa.call(lambda: fa.firmware.inject_gps_glitch(1.0, (3.0, 0.0, 0.0)))
+        report = c.recv("EKF_STATUS_REPORT", 2.0, lambda m: m.flags & mavlink.EKF_GPS_GLITCHING)
+        assert report is not None
+        assert c.recv("EKF_STATUS_REPORT", 3.0, lambda m: not m.flags & mavlink.EKF_GPS_GLITCHING) is not None
+        t0 = fa.call(lambda: (fa.firmware.inject_ekf_unhealthy(5.0), fa.firmware.time_boot_s)[1])
+        bad = c.recv("EKF_STATUS_REPORT", 2.0, lambda m: not m.flags & mavlink.EKF_POS_HORIZ_ABS)
+        assert bad is not None and bad.velocity_variance > fa.firmware.params.ekf_threshold
+        assert c.recv("STATUSTEXT", 5.0, lambda m: m.text == "EKF Failsafe: changed to LAND Mode") is not None
+        hb = c.wait_heartbeat(lambda m: m.custom_mode == 9)
+        assert hb is not None and hb.system_status == mavlink.MAV_STATE_CRITICAL
+        assert 1.0 <= fa.firmware.time_boot_s - t0 < 3.0
+        c.close()
