@@ -12,6 +12,7 @@ from sitl.plant import SimulatedQuadrotor
 from sitl.plant.inner_loop import sqrt_controller
 
 ARDU = load_config()
+ARDU_X = load_config(overrides={"vehicle": {"frame": "x", "rotor_inertia_kg_m2": 6e-5}})
 PAPER = load_config(overrides={"sim": {"inner_loop": "paper-sta"}})
 STEP_RAD = math.radians(10.0)
 
@@ -32,10 +33,10 @@ def _step_response(config, axis: str, duration_s: float):
     return t90, peak / STEP_RAD, getattr(quad.truth, axis) / STEP_RAD
 
 
-@pytest.mark.parametrize("axis", ["pitch", "roll"])
-def test_ardupilot_loop_reaches_90_percent_of_a_10_deg_step_like_real_arducopter(axis):
+@pytest.mark.parametrize(("config", "axis"), [(ARDU, "pitch"), (ARDU, "roll"), (ARDU_X, "pitch")], ids=["plus-pitch", "plus-roll", "x-gyro-pitch"])
+def test_ardupilot_loop_reaches_90_percent_of_a_10_deg_step_like_real_arducopter(config, axis):
     """Real ArduCopter: 90 % of a 10 deg pitch step in about 0.37 s (SPEC 6)."""
-    t90, peak, final = _step_response(ARDU, axis, 1.5)
+    t90, peak, final = _step_response(config, axis, 1.5)
     assert t90 == pytest.approx(0.37, abs=0.1)
     assert peak < 1.05          # no more than 5 % overshoot
     assert final == pytest.approx(1.0, abs=0.01)

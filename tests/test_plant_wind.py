@@ -137,10 +137,13 @@ def test_dryden_sampled_std_is_sigma():
     assert std[0] == pytest.approx(sigma_u, rel=0.10)
     assert std[1] == pytest.approx(sigma_u, rel=0.10)
     assert std[2] == pytest.approx(sigma_w, rel=0.10)
-    # at the physics step (400 Hz) the driving noise scales with 1/sqrt(dt) too
+    # at the physics step (400 Hz) the driving noise scales with 1/sqrt(dt) too, and an
+    # intensity set in flight takes effect: W20 5 m/s halves sigma
     d = DrydenTurbulence(10.0, np.random.default_rng(4), 1.0, 3.048)
+    _sampled_std(d, 1.0 / CONFIG.sim.physics_rate_hz, 10.0, 20.0, 1.0)
+    d.w20_m_s = 5.0
     std = _sampled_std(d, 1.0 / CONFIG.sim.physics_rate_hz, 10.0, 20.0, 300.0)
-    assert std[2] == pytest.approx(sigma_w, rel=0.10)
+    assert std[2] == pytest.approx(0.5 * sigma_w, rel=0.10)
 
 
 def test_turbulence_is_reproducible_from_its_seed():

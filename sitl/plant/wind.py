@@ -229,8 +229,8 @@ class DrydenTurbulence:
     step. H_v is split as K (sqrt(3)/(1 + tau s) + (1 - sqrt(3))/(1 + tau s)^2), two
     cascaded lags x1, x2 whose exact zero-order-hold step is
     x1 <- a x1 + (1 - a) n, x2 <- a x2 + (dt/tau) a x1 + (1 - a - (dt/tau) a) n, a = e^(-dt/tau).
-    The coefficients are recomputed every step (tau follows V and h), so a changing
-    airspeed keeps the variance right. u is along the mean wind (north when calm), v to
+    The coefficients follow V, h and W20 (recomputed whenever one changes), so a changing
+    airspeed keeps the variance right and ``w20_m_s`` may be set in flight. u is along the mean wind (north when calm), v to
     its right, w down.
     """
 
@@ -244,6 +244,8 @@ class DrydenTurbulence:
         self._noise: list[list[float]] = []
         self._x_u = 0.0
         self._v1 = self._v2 = self._w1 = self._w2 = 0.0
+        self._key: tuple[float, ...] | None = None
+        self._coeffs: tuple[float, ...] = ()
         self.velocity_uvw = ZERO
 
     def scales(self, altitude_m: float) -> tuple[float, float, float, float]:
@@ -262,33 +264,41 @@ class DrydenTurbulence:
             self._noise.reverse()
         return self._noise.pop()
 
+    def _coefficients(self, dt: float, altitude_m: float, airspeed_m_s: float) -> tuple[float, ...]:
+        """(a_u, r_u, a_w, r_w, k_u, k_v, k_w): lag factors e^(-dt/tau), dt/tau, output gains."""
+        key = (dt, max(altitude_m, self.min_altitude_m), max(airspeed_m_s, self.min_airspeed_m_s), self.w20_m_s)
+        if key != self._key:  # recomputed only when h, V or W20 changed (h and V floored at hover)
+            self._key = key
+            v_air = key[2]
+            l_u, l_w, sigma_u, sigma_w = self.scales(altitude_m)
+            r_u, r_w = dt * v_air / l_u, dt * v_air / l_w
+            self._coeffs = (
+                math.exp(-r_u), r_u, math.exp(-r_w), r_w,
+                sigma_u * math.sqrt(2.0 * l_u / (math.pi * v_air)),
+                sigma_u * math.sqrt(l_u / (math.pi * v_air)),
+                sigma_w * math.sqrt(l_w / (math.pi * v_air)),
+            )
+        return self._coeffs
+
     def update(self, dt: float, altitude_m: float, airspeed_m_s: float) -> Vec3:
         """One step; returns the gust velocity (u, v, w) in m/s."""
         if self.w20_m_s == 0.0:
             self.velocity_uvw = ZERO
             return ZERO
-        v_air = max(airspeed_m_s, self.min_airspeed_m_s)
-        l_u, l_w, sigma_u, sigma_w = self.scales(altitude_m)
-        nu, nv, nw = self._normals()
+        a_u, r_u, a_w, r_w, k_u, k_v, k_w = self._coefficients(dt, altitude_m, airspeed_m_s)
         drive = math.sqrt(math.pi / dt)  # N(0, pi/dt) from N(0, 1)
-        # u: first-order lag, gain sigma_u sqrt(2 L_u / (pi V)).
-        tau_u = l_u / v_air
-        a = math.exp(-dt / tau_u)
-        self._x_u = a * self._x_u + (1.0 - a) * drive * nu
-        u = sigma_u * math.sqrt(2.0 * l_u / (math.pi * v_air)) * self._x_u
-        # v and w: the second-order form (L_v = L_u).
-        v, self._v1, self._v2 = self._second_order(self._v1, self._v2, dt, tau_u, drive * nv)
-        w, self._w1, self._w2 = self._second_order(self._w1, self._w2, dt, l_w / v_air, drive * nw)
-        v *= sigma_u * math.sqrt(l_u / (math.pi * v_air))
-        w *= sigma_w * math.sqrt(l_w / (math.pi * v_air))
-        self.velocity_uvw = (u, v, w)
+        nu, nv, nw = self._normals()
+        # u: first-order lag; v and w: the second-order form (L_v = L_u).
+        self._x_u = a_u * self._x_u + (1.0 - a_u) * drive * nu
+        v, self._v1, self._v2 = self._second_order(self._v1, self._v2, a_u, r_u, drive * nv)
+        w, self._w1, self._w2 = self._second_order(self._w1, self._w2, a_w, r_w, drive * nw)
+        self.velocity_uvw = (k_u * self._x_u, k_v * v, k_w * w)
         return self.velocity_uvw
 
     @staticmethod
-    def _second_order(x1: float, x2: float, dt: float, tau: float, n: float) -> tuple[float, float, float]:
-        """(unit-gain output, x1, x2) of (1 + sqrt(3) tau s)/(1 + tau s)^2 after one ZOH step."""
-        r = dt / tau
-        a = math.exp(-r)
+    def _second_order(x1: float, x2: float, a: float, r: float, n: float) -> tuple[float, float, float]:
+        """(unit-gain output, x1, x2) of (1 + sqrt(3) tau s)/(1 + tau s)^2 after one ZOH step
+        (r = dt/tau, a = e^-r)."""
         x2 = a * x2 + r * a * x1 + (1.0 - a - r * a) * n
         x1 = a * x1 + (1.0 - a) * n
         return _SQRT3 * x1 + (1.0 - _SQRT3) * x2, x1, x2
