@@ -20,6 +20,7 @@ COMMANDS = (
     "stwind_companion.simulation.cli",
     "stwind_companion.bench",
     "stwind_companion.replay.cli",
+    "stwind_companion.app.cli",
 )
 
 

@@ -187,9 +187,10 @@ class TelemetryDecoder:
     # --- the checked state sample ----------------------------------------------------
 
     def _reject(self, reason: str) -> None:
-        self.rejected[reason] += 1
-        if self.rejected[reason] in (1, 10, 100, 1000):
-            log.warning("telemetry sample rejected (%s), %d so far", reason, self.rejected[reason])
+        n = self.rejected[reason] = self.rejected[reason] + 1
+        if n in (1, 10, 100, 1000, 10000):
+            # One is routine (streams start out of step); repeated ones are worth a warning.
+            log.log(logging.INFO if n == 1 else logging.WARNING, "telemetry sample rejected (%s), %d so far", reason, n)
 
     def _position(self, msg, now: float) -> TelemetrySample | None:
         t = ms_to_s(msg.time_boot_ms)

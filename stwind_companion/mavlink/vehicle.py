@@ -42,6 +42,7 @@ STREAMS = {
     "attitude_target_hz": ("ATTITUDE_TARGET", 83, None, False),
     "sys_status_hz": ("SYS_STATUS", 1, 2, False),
     "global_position_int_hz": ("GLOBAL_POSITION_INT", 33, 6, False),
+    "sim_truth_hz": ("NAMED_VALUE_FLOAT", 251, None, False),
 }
 
 

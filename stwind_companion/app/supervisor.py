@@ -1,0 +1,690 @@
+"""The companion's supervisor: one state machine around the outer loop (issue 6).
+
+States (each change is logged, written to the flight's events and sent as STATUSTEXT):
+
+    CONNECTING -> WAITING_HEALTHY -> ENGAGING -> TAKEOFF -> TRACKING -> LANDING -> DONE
+                                        (auto only)              plus LINK_LOST, YIELDED
+
+- WAITING_HEALTHY: autopilot heartbeat, EKF flags (``supervisor.ekf_required_flags``)
+  and fresh position samples. Engage policy ``auto``: the companion sets GUIDED, arms
+  (re-trying while pre-arm checks refuse) and sends NAV_TAKEOFF to the mission altitude
+  (ENGAGING, then TAKEOFF while the autopilot climbs). ``on_guided``: the pilot arms
+  and flies; the companion takes over when the pilot selects GUIDED in the air, and
+  flies the mission from where the vehicle is.
+- TRACKING: one control cycle per accepted LOCAL_POSITION_NED (with the newest
+  ATTITUDE, SPEC 4.5), dt from time_boot_ms; the setpoint is limited and encoded by
+  :class:`~stwind_companion.mavlink.setpoint.SetpointEncoder` with the learned thrust
+  scale. Yaw is held at its engage value (SPEC 4.4).
+- Pilot override: a HEARTBEAT whose mode is not GUIDED/GUIDED_NOGPS stops the setpoints
+  before the next sample is flown; the companion never changes the mode back (YIELDED).
+  ``on_guided`` re-engages when the pilot selects GUIDED again in the air (never after
+  a wind alarm); ``auto`` does not.
+- Link loss: no accepted sample for ``link.timeout_s`` -> LINK_LOST, nothing is sent
+  (ArduCopter's GUID_TIMEOUT then levels the vehicle). Back within ``link.resume_s``
+  (vehicle time, from time_boot_ms) and still GUIDED -> the controller restarts from
+  the current state; longer -> LAND (also requested blindly every ``link.land_retry_s``
+  while the link is still down).
+- Wind alarm (SPEC 8, :class:`~stwind_companion.alarm.WindAlarm` on the always-live
+  :class:`~stwind_companion.app.estimation.WindMonitor`): the warning is a STATUSTEXT
+  once per episode; the alarm is a CRITICAL STATUSTEXT naming the force, then LAND.
+- LANDING: MAV_CMD_DO_SET_MODE LAND, confirmed from HEARTBEAT.custom_mode, re-tried and
+  escalated (CRITICAL, re-requested every ``link.land_retry_s``) while it does not take;
+  until it does, the companion keeps the vehicle holding its last reference. Touchdown
+  is detected from telemetry; if the autopilot has not disarmed ``disarm_wait_s`` later
+  (its land detector needs a small lean, SPEC 8), "landed, still armed" is reported, and
+  the companion disarms only if ``disarm_on_touchdown``.
+
+Hooks for the service wrapper (issue 4): ``state_callbacks`` (called with old state,
+new state, reason), ``cycle_callbacks`` (once per accepted sample: a watchdog ping),
+:meth:`request_landing` and :meth:`abort` for a clean shutdown.
+"""
+
+from __future__ import annotations
+
+import enum
+import logging
+import math
+from dataclasses import dataclass, field
+
+from stwind_companion.alarm import AlarmLevel, WindAlarm
+from stwind_companion.app.estimation import ThrustScale, WindMonitor
+from stwind_companion.control.types import Reference
+from stwind_companion.frames import euler_from_quaternion, tilt_angle
+from stwind_companion.mavlink.commands import TxStatus
+from stwind_companion.mavlink.setpoint import SetpointEncoder, SetpointError
+from stwind_companion.mavlink.telemetry import MODE_GUIDED, MODE_LAND, mode_name
+from stwind_companion.mavlink.vehicle import land_capacity_n
+
+log = logging.getLogger(__name__)
+
+TRUE_WIND_NAMES = ("SIM_WF_N", "SIM_WF_E")
+"""NAMED_VALUE_FLOAT names of the fake autopilot's TRUE wind force (N, NED): simulator
+truth, logged for scoring only (a real vehicle sends no such thing)."""
+
+ECHO_MAX_AGE_S = 0.25
+"""An ATTITUDE_TARGET older than this (vehicle time) says nothing about the thrust now."""
+
+ECHO_MATCH = 0.05
+"""Normalized thrust: an echo further than this from our setpoint means it is not flown."""
+
+CAPACITY_MARGIN = 0.75
+"""SPEC 8: warn when the alarm level exceeds this fraction of m g tan(ANGLE_MAX)."""
+
+
+class FlightState(str, enum.Enum):
+    CONNECTING = "CONNECTING"
+    WAITING_HEALTHY = "WAITING_HEALTHY"
+    ENGAGING = "ENGAGING"
+    TAKEOFF = "TAKEOFF"
+    TRACKING = "TRACKING"
+    LANDING = "LANDING"
+    LINK_LOST = "LINK_LOST"
+    YIELDED = "YIELDED"
+    DONE = "DONE"
+
+
+FLYING_STATES = (FlightState.TAKEOFF, FlightState.TRACKING, FlightState.LANDING, FlightState.LINK_LOST,
+                 FlightState.YIELDED)
+
+
+@dataclass
+class FlightOutcome:
+    """How the flight went; ``ok`` is what ``run`` and ``demo`` turn into the exit status."""
+
+    ok: bool = False
+    reason: str = ""
+    error: str | None = None
+    touchdown_time_s: float | None = None
+    landed_disarmed: bool = False
+    landed_still_armed: bool = False
+    alarm_time_s: float | None = None
+    land_requested_time_s: float | None = None
+    land_confirmed_time_s: float | None = None
+    land_request_failures: int = 0
+    warnings: int = 0
+    link_losses: list[tuple[float, float]] = field(default_factory=list)  # (vehicle time back, gap s)
+    transitions: list[tuple[float | None, str, str, str]] = field(default_factory=list)
+
+
+@dataclass
+class TrackingRecord:
+    """Per-cycle numbers kept in memory for the summary (also in cycles.csv)."""
+
+    time_s: list[float] = field(default_factory=list)
+    mission_time_s: list[float] = field(default_factory=list)
+    error_xy_m: list[tuple[float, float]] = field(default_factory=list)
+    wind_n: list[tuple[float, float]] = field(default_factory=list)
+    true_wind_n: list[tuple[float, float] | None] = field(default_factory=list)
+
+
+class Supervisor:
+    """Drives one flight; call :meth:`step` after every ``vehicle.pump``."""
+
+    def __init__(self, config, vehicle, controller, mission, *, hover_throttle: float,
+                 autopilot_angle_max_rad: float | None = None, flight_log=None):
+        self.config = config
+        self.vehicle = vehicle
+        self.decoder = vehicle.decoder
+        self.ctl = controller
+        self.mission = mission
+        self.log = flight_log
+        sup = config.supervisor
+        self.policy = sup.engage
+        self.sup = sup
+        self.link_cfg = config.link
+        self.thrust = ThrustScale(config, hover_throttle)
+        self.encoder = SetpointEncoder.from_config(config, self.thrust.mapping)
+        self.monitor = WindMonitor(config)
+        self.alarm = WindAlarm.from_config(config)
+        self.outcome = FlightOutcome()
+        self.record = TrackingRecord()
+        self.state = FlightState.CONNECTING
+        self.state_callbacks: list = []
+        self.cycle_callbacks: list = []
+        self.publish_period_s = 1.0 / config.mavlink.publish_rate_hz
+        self._next_publish_t = -math.inf
+        self._state_since = vehicle.now()
+        self._last_sample = None
+        self._last_sample_at: float | None = None
+        self._ground = None            # (x, y, z) NED of the ground, tracked while disarmed
+        self._engage_step: str | None = None
+        self._engage_started = 0.0
+        self._tx = None
+        self._retry_at: float | None = None
+        self._takeoff_t0: float | None = None
+        self._traj = None
+        self._mission_t0 = 0.0
+        self._shift = (0.0, 0.0, 0.0)  # accumulated EKF position resets
+        self._hold_ref: Reference | None = None
+        self._land_tx = None
+        self._land_retry_at: float | None = None
+        self._lost_from: FlightState | None = None
+        self._lost_since = 0.0
+        self._blind_land_at = 0.0
+        self._touch_since: float | None = None
+        self._last_setpoint = None       # sent on the previous sample
+        self._last_ref: Reference | None = None
+        self._armed_seen = False
+        self._disarm_tx = None
+        self._wait_reason: str | None = None
+        self._reengage_refused = False
+        self._check_capacity(autopilot_angle_max_rad)
+
+    # --- public ------------------------------------------------------------------------
+
+    @property
+    def done(self) -> bool:
+        return self.state is FlightState.DONE
+
+    @property
+    def mission_start_s(self) -> float | None:
+        """Vehicle time (s since boot) the current mission started; None before."""
+        return self._mission_t0 if self._traj is not None else None
+
+    def start(self) -> None:
+        """Connection set up (streams, parameters): start waiting for a healthy vehicle."""
+        self._set_state(FlightState.WAITING_HEALTHY, "connected")
+
+    def request_landing(self, reason: str) -> None:
+        """Land now if the companion is in control (e.g. the service is stopping)."""
+        if self.state in (FlightState.TAKEOFF, FlightState.TRACKING, FlightState.LINK_LOST):
+            self._begin_landing(reason)
+
+    def abort(self, reason: str) -> None:
+        """Stop commanding and end (the autopilot keeps its mode: GUID_TIMEOUT levels it)."""
+        if not self.done:
+            self._finish(False, reason, error=reason)
+
+    def step(self, sample) -> None:
+        if self.done:
+            return
+        self._check_mode()
+        if sample is not None:
+            self._on_sample(sample)
+        self._on_tick()
+
+    def status_line(self) -> str:
+        s = self._last_sample
+        t = f"t={s.state.time_s:6.1f}s" if s else "t=   -  "
+        mode = self.decoder.status.mode if self.decoder.status else "-"
+        err = ""
+        if s is not None and self._last_ref is not None and self.state is FlightState.TRACKING:
+            ex = s.state.position_ned[0] - self._last_ref.position_ned[0]
+            ey = s.state.position_ned[1] - self._last_ref.position_ned[1]
+            err = f" err {math.hypot(ex, ey) * 100:5.1f} cm"
+        fx, fy = self.monitor.force_n
+        return f"{t} {self.state.value:<15} {mode:<9}{err} wind {math.hypot(fx, fy):4.2f} N [{self.alarm.level.name}]"
+
+    # --- state changes -----------------------------------------------------------------
+
+    def _vehicle_time(self) -> float | None:
+        return self._last_sample.state.time_s if self._last_sample else self.decoder.time_boot_s
+
+    def _set_state(self, new: FlightState, reason: str) -> None:
+        old = self.state
+        if new is old:
+            return
+        self.state = new
+        self._state_since = self.vehicle.now()
+        t = self._vehicle_time()
+        self.outcome.transitions.append((t, old.value, new.value, reason))
+        level = logging.WARNING if new in (FlightState.LINK_LOST, FlightState.YIELDED) else logging.INFO
+        log.log(level, "%s -> %s: %s", old.value, new.value, reason)
+        if self.log:
+            self.log.event(t, "state", f"{old.value} -> {new.value}: {reason}")
+        severity = "WARNING" if level == logging.WARNING else "NOTICE" if new is FlightState.DONE else "INFO"
+        self.vehicle.send_statustext(severity, f"STW {new.value}: {reason}")
+        for cb in self.state_callbacks:
+            cb(old, new, reason)
+
+    def _event(self, kind: str, text: str, severity: str | None = None, level=logging.INFO) -> None:
+        log.log(level, "%s", text)
+        if self.log:
+            self.log.event(self._vehicle_time(), kind, text)
+        if severity:
+            self.vehicle.send_statustext(severity, text)
+
+    def _finish(self, ok: bool, reason: str, error: str | None = None) -> None:
+        self.outcome.ok = ok
+        self.outcome.reason = reason
+        self.outcome.error = error
+        self.outcome.warnings = self.alarm.warning_episodes
+        self._set_state(FlightState.DONE, reason)
+
+    def _check_capacity(self, angle_max_rad: float | None) -> None:
+        if angle_max_rad is None:
+            log.warning("autopilot ANGLE_MAX unknown: cannot check the alarm level against its LAND capacity")
+            return
+        capacity = land_capacity_n(self.config.vehicle.mass_kg, angle_max_rad)
+        if self.config.alarm.alarm_force_n > CAPACITY_MARGIN * capacity:
+            self._event("config", f"wind alarm {self.config.alarm.alarm_force_n:g} N above 75% of the LAND capacity "
+                        f"{capacity:.1f} N (ANGLE_MAX {math.degrees(angle_max_rad):.0f} deg)", "WARNING", logging.WARNING)
+
+    # --- mode / override ----------------------------------------------------------------
+
+    def _check_mode(self) -> None:
+        status = self.decoder.status
+        if status is None:
+            return
+        if status.armed:
+            self._armed_seen = True
+        elif self._armed_seen and (self.state in FLYING_STATES or self.state is FlightState.ENGAGING):
+            self._disarmed()
+            return
+        if self.state in (FlightState.TRACKING, FlightState.TAKEOFF) and not status.guided:
+            self._yield(status)
+        elif self.state is FlightState.LANDING and not status.guided:
+            if status.custom_mode == MODE_LAND:
+                if self.outcome.land_confirmed_time_s is None:
+                    self.outcome.land_confirmed_time_s = self._vehicle_time()
+                    self._event("land", "LAND confirmed by HEARTBEAT")
+            else:
+                self._yield(status)
+        elif self.state is FlightState.ENGAGING and self._engage_step in ("arm", "takeoff") and not status.guided:
+            self._yield(status)
+
+    def _yield(self, status) -> None:
+        self._cancel_pending()
+        self._set_state(FlightState.YIELDED, f"mode is {status.mode}: pilot in control, companion not commanding")
+
+    def _cancel_pending(self) -> None:
+        self._tx = None
+        self._land_tx = None
+        self._disarm_tx = None
+        self._retry_at = None
+
+    def _disarmed(self) -> None:
+        touched = self.outcome.touchdown_time_s is not None
+        if touched or self.state in (FlightState.LANDING, FlightState.YIELDED):
+            self.outcome.landed_disarmed = True
+            self._finish(True, "landed and disarmed" if touched else "disarmed by the autopilot")
+        else:
+            self._finish(False, f"vehicle disarmed in {self.state.value}", error="disarmed in flight")
+
+    # --- per sample ----------------------------------------------------------------------
+
+    def _on_sample(self, sample) -> None:
+        state = sample.state
+        status = self.decoder.status
+        armed = status is not None and status.armed
+        if any(sample.position_reset_ned):
+            self._shift = tuple(a + b for a, b in zip(self._shift, sample.position_reset_ned))
+            if self._ground is not None:
+                self._ground = tuple(a + b for a, b in zip(self._ground, sample.position_reset_ned))
+            self._event("telemetry", "EKF position reset of (%.2f, %.2f, %.2f) m: reference shifted" % sample.position_reset_ned,
+                        "WARNING", logging.WARNING)
+        if not armed:
+            self._ground = state.position_ned
+        self._last_sample_at = sample.received_at
+        gap = sample.dt_s
+        self._last_sample = sample
+        if self.state is FlightState.LINK_LOST or (
+            self.state in (FlightState.TRACKING, FlightState.LANDING) and gap is not None and gap > self.link_cfg.timeout_s
+        ):
+            self._link_back(gap if gap is not None else math.inf)
+            if self.done:
+                return
+
+        # Estimates first: they use the thrust applied over the step that just ended.
+        last_sp = self._last_setpoint
+        self._last_setpoint = None
+        if armed:
+            unscaled = self._flown_thrust_unscaled(state, last_sp)
+            applied = unscaled * self.thrust.scale if unscaled is not None else None
+            force = self.monitor.update(state, gap, applied)
+            airborne = self._altitude(state) > self.sup.airborne_altitude_m
+            self.thrust.update(state, gap, unscaled if airborne else None)
+        else:
+            self.monitor.reset()
+            force = (0.0, 0.0)
+        if self.state in FLYING_STATES:
+            self._alarm(state.time_s, force)
+
+        ref = None
+        setpoint = None
+        if self.state is FlightState.WAITING_HEALTHY:
+            self._waiting(sample)
+        elif self.state is FlightState.TAKEOFF:
+            self._takeoff(sample)
+        elif self.state is FlightState.YIELDED:
+            self._yielded(sample)
+        if self.state is FlightState.TRACKING:
+            t_m = state.time_s - self._mission_t0
+            if t_m >= self._traj.duration_s:
+                self._begin_landing("mission complete")
+            else:
+                ref = self._shifted(self._traj.reference(t_m))
+                setpoint = self._command(sample, ref)
+                self._record(state, t_m, ref, force)
+        if self.state is FlightState.LANDING:
+            # Until the autopilot accepts LAND the companion keeps the vehicle where it is;
+            # after the ACK the mode has changed (the heartbeat confirms it later).
+            if not self._land_accepted():
+                setpoint = self._command(sample, self._hold_ref)
+                ref = self._hold_ref if setpoint is not None else None
+            self._touchdown(sample)
+        elif self.state is FlightState.YIELDED:
+            self._touchdown(sample)
+        self._last_ref = ref
+        self._publish(state, force)
+        self._row(sample, ref, setpoint, force)
+        for cb in self.cycle_callbacks:
+            cb()
+
+    def _flown_thrust_unscaled(self, state, last_sp) -> float | None:
+        """Thrust (N, under the reported hover throttle) the autopilot flew over the last step.
+
+        Our own setpoint when the ATTITUDE_TARGET echo confirms it is being flown (or no
+        echo is fresh); otherwise the echo's throttle_in through the same mapping (the
+        autopilot flying itself: take-off, LAND, a mode change not yet in a heartbeat);
+        None when neither is known.
+        """
+        echo = self.decoder.attitude_target
+        fresh = echo is not None and abs(echo.time_boot_ms * 1e-3 - state.time_s) <= ECHO_MAX_AGE_S
+        if last_sp is not None and (not fresh or abs(echo.thrust - last_sp.thrust_normalized) <= ECHO_MATCH):
+            return self.encoder.unscaled_thrust_n(last_sp)
+        if not fresh or not math.isfinite(echo.thrust):
+            return None
+        tilt = tilt_angle(*euler_from_quaternion(echo.q)[:2])
+        return self.thrust.mapping.from_normalized(echo.thrust, tilt) / self.thrust.scale
+
+    def _shifted(self, ref: Reference) -> Reference:
+        if not any(self._shift):
+            return ref
+        p = tuple(a + b for a, b in zip(ref.position_ned, self._shift))
+        return Reference(p, ref.velocity_ned, ref.acceleration_ned, ref.yaw)  # type: ignore[arg-type]
+
+    def _command(self, sample, ref: Reference):
+        """One outer-loop cycle; the setpoint sent, or None when nothing could be sent."""
+        status = self.decoder.status
+        if status is None or not status.guided:
+            return None  # never command outside GUIDED / GUIDED_NOGPS
+        cmd = self.ctl.update(sample.state, ref, sample.dt_s or 0.0)
+        try:
+            setpoint = self.encoder.encode(cmd)
+        except SetpointError as exc:
+            self._event("control", f"command not sent: {exc}; controller reset", level=logging.ERROR)
+            self.ctl.reset()
+            return None
+        self.vehicle.send_setpoint(setpoint, int(round(sample.state.time_s * 1000.0)))
+        self._last_setpoint = setpoint
+        return setpoint
+
+    def _record(self, state, t_m: float, ref: Reference, force) -> None:
+        r = self.record
+        r.time_s.append(state.time_s)
+        r.mission_time_s.append(t_m)
+        r.error_xy_m.append((state.position_ned[0] - ref.position_ned[0], state.position_ned[1] - ref.position_ned[1]))
+        r.wind_n.append(force)
+        r.true_wind_n.append(self._true_wind())
+
+    def _true_wind(self) -> tuple[float, float] | None:
+        nv = self.decoder.named_values
+        if TRUE_WIND_NAMES[0] in nv and TRUE_WIND_NAMES[1] in nv:
+            return (nv[TRUE_WIND_NAMES[0]][1], nv[TRUE_WIND_NAMES[1]][1])
+        return None
+
+    def _altitude(self, state) -> float:
+        ground_z = self._ground[2] if self._ground is not None else 0.0
+        return ground_z - state.position_ned[2]
+
+    # --- states ------------------------------------------------------------------------
+
+    def _healthy(self) -> tuple[bool, str]:
+        status = self.decoder.status
+        if status is None:
+            return False, "no heartbeat"
+        if not self.decoder.ekf_healthy(self.sup.ekf_required_flags):
+            flags = self.decoder.ekf_flags
+            return False, f"EKF flags {flags if flags is not None else 'not received'} (need {self.sup.ekf_required_flags})"
+        return True, "healthy"
+
+    def _waiting(self, sample) -> None:
+        healthy, why = self._healthy()
+        status = self.decoder.status
+        if self.policy == "auto":
+            if status is not None and status.armed:
+                self._finish(False, "vehicle already armed: auto engage starts from a disarmed vehicle on the ground",
+                             error="already armed")
+            elif healthy:
+                self._engage_started = self.vehicle.now()
+                self._set_state(FlightState.ENGAGING, "vehicle healthy: GUIDED, arm, take off")
+                self._engage_step = "mode"
+                self._tx = self.vehicle.set_mode(MODE_GUIDED)
+            return
+        # on_guided: wait for the pilot to select GUIDED in the air
+        airborne = self._altitude(sample.state) > self.sup.airborne_altitude_m
+        if healthy and status.armed and status.guided and airborne:
+            self._engage_here(sample, "pilot selected GUIDED in the air")
+        else:
+            why = why if not healthy else "waiting for the pilot to select GUIDED in the air"
+            if why != self._wait_reason:
+                self._wait_reason = why
+                log.info("waiting: %s", why)
+
+    def _takeoff(self, sample) -> None:
+        target = self.mission.altitude_m
+        h = self._altitude(sample.state)
+        if h >= self.sup.takeoff_reached_fraction * target:
+            gx, gy, gz = self._ground if self._ground is not None else (*sample.state.position_ned[:2], 0.0)
+            self._engage(sample, (gx, gy, gz - target), f"take-off reached {h:.2f} m")
+        elif sample.state.time_s - (self._takeoff_t0 or sample.state.time_s) > self.sup.takeoff_timeout_s:
+            self._begin_landing(f"take-off reached only {h:.2f} m of {target:g} m in {self.sup.takeoff_timeout_s:g} s")
+
+    def _yielded(self, sample) -> None:
+        status = self.decoder.status
+        if self.policy != "on_guided" or status is None or not (status.armed and status.guided):
+            return
+        if self.alarm.alarmed:
+            if not self._reengage_refused:
+                self._reengage_refused = True
+                self._event("engage", "GUIDED selected after a wind alarm: companion does not re-engage; land manually",
+                            "CRITICAL", logging.ERROR)
+            return
+        if self._altitude(sample.state) > self.sup.airborne_altitude_m:
+            self._engage_here(sample, "pilot selected GUIDED again")
+
+    def _engage_here(self, sample, reason: str) -> None:
+        self._engage(sample, sample.state.position_ned, reason)
+
+    def _engage(self, sample, origin, reason: str) -> None:
+        self._traj = self.mission.trajectory(tuple(origin), sample.state.yaw)
+        self._shift = (0.0, 0.0, 0.0)
+        self._mission_t0 = sample.state.time_s
+        self.ctl.reset()
+        self._set_state(FlightState.TRACKING, f"{reason}; flying {self.mission.name} ({self._traj.duration_s:g} s)")
+
+    def _begin_landing(self, reason: str) -> None:
+        s = self._last_sample
+        if self._last_ref is not None:
+            p = self._last_ref.position_ned
+        else:
+            p = s.state.position_ned if s else (0.0, 0.0, 0.0)
+        self._hold_ref = Reference(tuple(p), yaw=self._last_ref.yaw if self._last_ref else (s.state.yaw if s else 0.0))
+        self.outcome.land_requested_time_s = self._vehicle_time()
+        self._set_state(FlightState.LANDING, reason)
+        self._land_tx = self.vehicle.set_mode(MODE_LAND)
+
+    def _land_accepted(self) -> bool:
+        tx = self._land_tx
+        return self.outcome.land_confirmed_time_s is not None or (tx is not None and tx.acked and tx.pending)
+
+    def _alarm(self, t: float, force) -> None:
+        event = self.alarm.update(t, force)
+        if event is None:
+            return
+        if event.level is AlarmLevel.WARNING:
+            self._event("wind", event.message(), "WARNING", logging.WARNING)
+            return
+        self.outcome.alarm_time_s = t
+        self._event("wind", event.message(), "CRITICAL", logging.CRITICAL)
+        if self.state in (FlightState.TAKEOFF, FlightState.TRACKING):
+            self._begin_landing(f"wind alarm at {event.force_n:.1f} N")
+        elif self.state is FlightState.YIELDED:
+            self._event("wind", "pilot in control: land now", "CRITICAL", logging.CRITICAL)
+
+    def _touchdown(self, sample) -> None:
+        state = sample.state
+        status = self.decoder.status
+        if self.outcome.touchdown_time_s is None:
+            low = self._altitude(state) < self.sup.touchdown_altitude_m
+            still = abs(state.velocity_ned[2]) < self.sup.touchdown_speed_m_s
+            if not (low and still):
+                self._touch_since = None
+                return
+            if self._touch_since is None:
+                self._touch_since = state.time_s
+            if state.time_s - self._touch_since < self.sup.touchdown_hold_s:
+                return
+            self.outcome.touchdown_time_s = state.time_s
+            self._event("land", f"touchdown at t={state.time_s:.1f} s, {self._altitude(state):.2f} m above take-off ground",
+                        "INFO")
+        if status is None or not status.armed:
+            return  # _check_mode finishes on the disarm
+        waited = state.time_s - self.outcome.touchdown_time_s
+        if waited < self.sup.disarm_wait_s or self.outcome.landed_still_armed:
+            return
+        self.outcome.landed_still_armed = True
+        self._event("land", f"landed, still armed ({waited:.1f} s after touchdown): the autopilot's land detector "
+                    "did not fire", "CRITICAL", logging.ERROR)
+        if self.sup.disarm_on_touchdown:
+            self._disarm_tx = self.vehicle.disarm()
+        else:
+            self._finish(True, "landed, still armed: disarm from the RC or ground station")
+
+    def _publish(self, state, force) -> None:
+        if state.time_s < self._next_publish_t:
+            return
+        self._next_publish_t = state.time_s + self.publish_period_s
+        ms = int(round(state.time_s * 1000.0))
+        self.vehicle.send_named_float(ms, "WIND_FX", force[0])
+        self.vehicle.send_named_float(ms, "WIND_FY", force[1])
+        self.vehicle.send_named_float(ms, "WIND_ALRM", float(int(self.alarm.level)))
+
+    def _row(self, sample, ref, setpoint, force) -> None:
+        if self.log is None:
+            return
+        st = sample.state
+        status = self.decoder.status
+        truth = self._true_wind()
+        cfx, cfy = self.ctl.wind_force_estimate_n
+        row = {
+            "time_s": st.time_s, "state": self.state.value, "mode": status.mode if status else "",
+            "armed": int(bool(status and status.armed)), "commanding": int(setpoint is not None),
+            "x_m": st.position_ned[0], "y_m": st.position_ned[1], "z_m": st.position_ned[2],
+            "vx_m_s": st.velocity_ned[0], "vy_m_s": st.velocity_ned[1], "vz_m_s": st.velocity_ned[2],
+            "roll_rad": st.roll, "pitch_rad": st.pitch, "yaw_rad": st.yaw,
+            "wind_fx_n": force[0], "wind_fy_n": force[1], "wind_n": math.hypot(*force),
+            "ctl_wind_fx_n": cfx, "ctl_wind_fy_n": cfy, "alarm_level": int(self.alarm.level),
+            "thrust_scale": self.thrust.scale,
+        }
+        if ref is not None:
+            row.update(zip(("ref_x_m", "ref_y_m", "ref_z_m"), ref.position_ned))
+            row.update(zip(("ref_vx_m_s", "ref_vy_m_s", "ref_vz_m_s"), ref.velocity_ned))
+        if setpoint is not None:
+            row.update(cmd_roll_rad=setpoint.roll, cmd_pitch_rad=setpoint.pitch, cmd_yaw_rad=setpoint.yaw,
+                       cmd_thrust_n=setpoint.thrust_n, cmd_thrust_normalized=setpoint.thrust_normalized)
+        if truth is not None:
+            row.update(true_wind_fx_n=truth[0], true_wind_fy_n=truth[1])
+        self.log.row(row)
+
+    # --- link ----------------------------------------------------------------------------
+
+    def _link_back(self, gap: float) -> None:
+        """Telemetry is back after ``gap`` s of vehicle time: resume, yield or land."""
+        resumed = self._lost_from or self.state
+        self._lost_from = None
+        self.outcome.link_losses.append((self._last_sample.state.time_s, gap))
+        self._event("link", f"telemetry back after {gap:.2f} s", level=logging.WARNING)
+        status = self.decoder.status
+        why = f"link back after {gap:.1f} s"
+        if status is not None and status.custom_mode == MODE_LAND:
+            if self.outcome.land_requested_time_s is None:
+                self.outcome.land_requested_time_s = self._vehicle_time()
+            self._set_state(FlightState.LANDING, f"{why}, vehicle in LAND")
+        elif status is None or not status.guided:
+            self._set_state(FlightState.YIELDED, f"{why} in {status.mode if status else 'unknown mode'}")
+        elif resumed is FlightState.TAKEOFF:
+            self._set_state(FlightState.TAKEOFF, why)
+        elif gap <= self.link_cfg.resume_s or resumed is FlightState.LANDING:
+            self.ctl.reset()  # re-initialise from the current state rather than fly stale integrals
+            self._set_state(resumed, f"{why}: controller restarted")
+        else:
+            self.ctl.reset()
+            self._begin_landing(f"link lost for {gap:.1f} s (> {self.link_cfg.resume_s:g} s)")
+
+    # --- per tick (transactions, timeouts) ------------------------------------------------
+
+    def _on_tick(self) -> None:
+        now = self.vehicle.now()
+        if self.state is FlightState.WAITING_HEALTHY and self.policy == "auto":
+            if now - self._state_since > self.sup.healthy_timeout_s:
+                self._finish(False, f"vehicle not healthy after {self.sup.healthy_timeout_s:g} s: {self._healthy()[1]}",
+                             error="not healthy")
+        elif self.state is FlightState.ENGAGING:
+            self._engaging(now)
+        if self.state in (FlightState.TAKEOFF, FlightState.TRACKING, FlightState.LANDING):
+            if self._last_sample_at is not None and now - self._last_sample_at > self.link_cfg.timeout_s:
+                self._lost_from = self.state
+                self._lost_since = self._last_sample_at
+                self._blind_land_at = self._lost_since + self.link_cfg.resume_s
+                self._set_state(FlightState.LINK_LOST, f"no telemetry for {self.link_cfg.timeout_s:g} s: not commanding")
+        if self.state is FlightState.LINK_LOST and now >= self._blind_land_at:
+            self._blind_land_at = now + self.link_cfg.land_retry_s
+            self.vehicle.request_mode_unconfirmed(MODE_LAND)
+            log.warning("link down for %.1f s: LAND requested blindly", now - self._lost_since)
+        if self.state is FlightState.LANDING and self._land_tx is not None:
+            self._landing_tx(now)
+        if self._disarm_tx is not None and not self._disarm_tx.pending:
+            self._disarm_result()
+
+    def _landing_tx(self, now: float) -> None:
+        tx = self._land_tx
+        if tx.status is TxStatus.DONE:
+            self._land_tx = None
+            if self.outcome.land_confirmed_time_s is None:
+                self.outcome.land_confirmed_time_s = self._vehicle_time()
+                self._event("land", "LAND confirmed by HEARTBEAT")
+            return
+        if tx.status is TxStatus.FAILED:
+            if self._land_retry_at is None:
+                self.outcome.land_request_failures += 1
+                self._event("land", f"LAND NOT CONFIRMED ({self.outcome.land_request_failures}): {tx.error}; re-trying",
+                            "CRITICAL", logging.CRITICAL)
+                self._land_retry_at = now + self.link_cfg.land_retry_s
+            elif now >= self._land_retry_at:
+                self._land_retry_at = None
+                self._land_tx = self.vehicle.set_mode(MODE_LAND)
+
+    def _engaging(self, now: float) -> None:
+        tx = self._tx
+        if self._retry_at is not None:
+            if now >= self._retry_at:
+                self._retry_at = None
+                self._tx = self.vehicle.arm()
+            return
+        if tx is None or tx.pending:
+            return
+        if tx.status is TxStatus.FAILED:
+            if self._engage_step == "arm" and now - self._engage_started < self.sup.healthy_timeout_s:
+                log.info("arming refused (%s); re-trying in %g s", tx.error, self.sup.arm_retry_s)
+                self._retry_at = now + self.sup.arm_retry_s
+                return
+            self._finish(False, f"engage failed: {tx.error}", error=tx.error)
+            return
+        if self._engage_step == "mode":
+            self._engage_step, self._tx = "arm", self.vehicle.arm()
+        elif self._engage_step == "arm":
+            self._engage_step, self._tx = "takeoff", self.vehicle.takeoff(self.mission.altitude_m)
+        elif self._engage_step == "takeoff":
+            self._engage_step, self._tx = None, None
+            self._takeoff_t0 = self._vehicle_time()
+            self._set_state(FlightState.TAKEOFF, f"climbing to {self.mission.altitude_m:g} m")
+
+    def _disarm_result(self) -> None:
+        tx, self._disarm_tx = self._disarm_tx, None
+        if tx.status is TxStatus.FAILED and "forced" not in tx.description:
+            self._event("land", f"disarm refused ({tx.error}); forcing", "WARNING", logging.WARNING)
+            self._disarm_tx = self.vehicle.disarm(force=True)
+        elif tx.status is TxStatus.FAILED:
+            self._finish(True, f"landed, still armed: forced disarm failed ({tx.error})")
