@@ -64,6 +64,11 @@ def test_saturated_demands_stay_in_range_and_keep_roll_pitch_first(t, tx, ty, tz
         assert (gx, gy) == pytest.approx((tx, ty), abs=1e-9)
     if not limits.yaw and not limits.roll_pitch:
         assert gz == pytest.approx(tz, abs=1e-9)
+    rp = [r * tx + p * ty for r, p in zip(PLUS._roll_col, PLUS._pitch_col)]
+    c = 0.25 * t
+    if lo <= c + min(rp) and c + max(rp) <= F_MAX:  # roll/pitch fit at the demanded collective
+        assert sum(f) <= max(t, 0.0) + 1e-9  # so yaw never raised it
+        assert abs(gz) <= abs(tz) + 1e-12 and gz * tz >= 0.0  # yaw only cut, never flipped
 
 
 def test_yaw_is_cut_before_roll_pitch_and_collective_shifts_last():

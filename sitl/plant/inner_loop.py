@@ -63,6 +63,12 @@ def _clamp(x: float, lo: float, hi: float) -> float:
     return lo if x < lo else (hi if x > hi else x)
 
 
+def _normalized(q) -> tuple[float, float, float, float]:
+    w, x, y, z = q
+    n = 1.0 / math.sqrt(w * w + x * x + y * y + z * z)
+    return (w * n, x * n, y * n, z * n)
+
+
 def _filter_alpha(dt: float, cutoff_hz: float) -> float:
     """First-order low-pass gain per step (AC_PID::get_filt_alpha); 0 Hz = no filter."""
     if cutoff_hz <= 0.0:
@@ -190,9 +196,7 @@ class ArduCopterAttitudeController:
             rz = gyro[2]
         # Advance the target by its angular velocity.
         dq = frames.quaternion_from_rotation_vector((shaped[0] * dt, shaped[1] * dt, shaped[2] * dt))
-        qt = frames.quaternion_multiply(qt, dq)
-        n = 1.0 / frames.quaternion_norm(qt)
-        self.target_quaternion = (qt[0] * n, qt[1] * n, qt[2] * n, qt[3] * n)
+        self.target_quaternion = _normalized(frames.quaternion_multiply(qt, dq))
         self.target_rates = tuple(shaped)
         # 3. Rate loops -> normalised outputs -> torques.
         pr, pp, py_ = self.pids
@@ -318,9 +322,7 @@ class InnerLoop:
         rates = self.desired_rates
         if rates[0] or rates[1] or rates[2]:
             dq = frames.quaternion_from_rotation_vector((rates[0] * self.dt, rates[1] * self.dt, rates[2] * self.dt))
-            qd = frames.quaternion_multiply(self.desired_quaternion, dq)
-            n = 1.0 / frames.quaternion_norm(qd)
-            self.desired_quaternion = (qd[0] * n, qd[1] * n, qd[2] * n, qd[3] * n)
+            self.desired_quaternion = _normalized(frames.quaternion_multiply(self.desired_quaternion, dq))
         f1, f2, f3, f4 = mixer.motor_thrusts(thrust, *torque)
         inv = 1.0 / mixer.motor_thrust_max_n
         act = self.linearization.actuator

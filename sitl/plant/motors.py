@@ -109,10 +109,11 @@ class Mixer:
     exact matrix inverse when the demand is feasible; otherwise, like ArduCopter's
     ``AP_MotorsMatrix::output_armed_stabilizing``, roll/pitch keep priority over yaw and
     both over the collective: roll/pitch are scaled down only if they alone do not fit
-    in the rotors' thrust span, yaw is then cut to the headroom left around the lower of
-    the demanded collective and the one centring roll/pitch, and the collective is
-    shifted last so every rotor stays within [F_min, F_max]. (ArduCopter's throttle-mix
-    terms, which let it raise the collective toward hover for authority, are left out.)
+    in the rotors' thrust span, yaw is then cut to the room left (it may lower the
+    collective, never raise it above the demand), and the collective is shifted last so
+    every rotor stays within [F_min, F_max]; roll/pitch alone may raise it. Feasible
+    demands are met exactly. (ArduCopter's throttle-mix terms, which let it raise the
+    collective toward hover for authority, are left out.)
     """
 
     def __init__(self, vehicle: VehicleConfig):
@@ -181,22 +182,24 @@ class Mixer:
     def _saturate(self, c: float, rp: tuple, yw: tuple) -> tuple[float, float, float, float]:
         lo, hi = self.motor_thrust_min_n, self.motor_thrust_max_n
         span = hi - lo
-        rp_low, rp_high = min(rp), max(rp)
-        limit_rp = rp_high - rp_low > span
+        rp_range = max(rp) - min(rp)
+        limit_rp = rp_range > span
         if limit_rp:
-            scale = span / (rp_high - rp_low)
+            scale = span / rp_range
             rp = tuple(v * scale for v in rp)
-            rp_low, rp_high = rp_low * scale, rp_high * scale
-        # Yaw gets the room left around the collective ArduCopter calls
-        # throttle_thrust_best_rpy: the demanded one, or the one that centres roll/pitch in
-        # the range if that is lower (yaw may lower the collective, never raise it).
-        best = min(c, 0.5 * (lo + hi) - 0.5 * (rp_low + rp_high))
+        # Yaw: the largest fraction k in [0, 1] that still fits in the span for some collective
+        # (every pair of rotors: (rp_i - rp_j) + k (yw_i - yw_j) <= span) without needing a
+        # collective above the demand (rp_j + k yw_j >= F_min - c): as in ArduCopter,
+        # yaw may lower the collective at high throttle but never raises it at low throttle.
         k = 1.0
-        for r, y in zip(rp, yw):
-            if y > 0.0:
-                k = min(k, max(hi - (best + r), 0.0) / y)
-            elif y < 0.0:
-                k = min(k, max((best + r) - lo, 0.0) / -y)
+        for i in range(4):
+            for j in range(4):
+                dy = yw[i] - yw[j]
+                if dy > 0.0:
+                    k = min(k, (span - (rp[i] - rp[j])) / dy)
+            if yw[i] < 0.0:
+                k = min(k, max(c + rp[i] - lo, 0.0) / -yw[i])
+        k = max(k, 0.0)
         d = tuple(r + k * y for r, y in zip(rp, yw))
         # The collective last: as close to the demand as the rotor range allows.
         c_low, c_high = lo - min(d), hi - max(d)
