@@ -664,6 +664,8 @@ def _check_consistency(cfg: Config, origins: dict[str, str]) -> None:
     if cfg.sim.physics_rate_hz < cfg.controller.rate_hz:
         fail("sim.physics_rate_hz", "must be at least controller.rate_hz")
 
+    if cfg.sim.telemetry_rate_hz > cfg.sim.physics_rate_hz:
+        fail("sim.telemetry_rate_hz", "must not exceed sim.physics_rate_hz (estimates are made on physics steps)")
 
 def load_config(path: str | Path | None = None, overrides: dict | None = None) -> Config:
     """Load ``default.yaml``, then the user file ``path`` and a dict of overrides on top.

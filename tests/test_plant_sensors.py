@@ -113,3 +113,10 @@ def test_noisy_estimate_is_held_between_samples_and_seeded():
     assert a1 != a0
     assert (a0, a1) == run(3)
     assert run(4)[1].position_ned != a1.position_ned
+
+
+def test_telemetry_faster_than_physics_is_a_config_error():
+    from stwind_companion.config import ConfigError
+
+    with pytest.raises(ConfigError, match="sim.telemetry_rate_hz"):
+        load_config(overrides={"sim": {"telemetry_rate_hz": 2.0 * RATE}})
