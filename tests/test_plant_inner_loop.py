@@ -81,3 +81,20 @@ def test_sqrt_controller_matches_arducopter():
     assert sqrt_controller(linear * (1 + 1e-9), p, lim, dt) == pytest.approx(p * linear, rel=1e-6)
     assert sqrt_controller(1e-4, 1000.0, 0.0, dt) == pytest.approx(1e-4 / dt)
     assert sqrt_controller(0.2, 0.0, lim, 0.1) == pytest.approx(math.sqrt(2 * lim * 0.2))
+
+
+def test_quaternion_helpers_used_by_the_loop():
+    import numpy as np
+
+    from stwind_companion import frames
+
+    q = frames.quaternion_from_euler(0.3, -0.2, 2.9)
+    v = (0.4, -1.2, 2.0)
+    assert frames.rotate_vector(q, v) == pytest.approx(tuple(frames.rotation_from_quaternion(q) @ v), abs=1e-12)
+    r = frames.rotation_vector_from_quaternion(q)
+    assert frames.quaternion_from_rotation_vector(r) == pytest.approx(q, abs=1e-12)
+    # q and -q are one rotation: the shortest rotation vector either way
+    assert frames.rotation_vector_from_quaternion(tuple(-c for c in q)) == pytest.approx(r, abs=1e-12)
+    assert np.linalg.norm(r) <= math.pi
+    assert frames.quaternion_multiply(frames.quaternion_conjugate(q), q) == pytest.approx((1.0, 0.0, 0.0, 0.0), abs=1e-12)
+    assert frames.rotation_vector_from_quaternion((1.0, 0.0, 0.0, 0.0)) == (0.0, 0.0, 0.0)

@@ -68,7 +68,7 @@ def test_saturated_demands_stay_in_range_and_keep_roll_pitch_first(t, tx, ty, tz
     c = 0.25 * t
     if lo <= c + min(rp) and c + max(rp) <= F_MAX:  # roll/pitch fit at the demanded collective
         assert sum(f) <= max(t, 0.0) + 1e-9  # so yaw never raised it
-        assert abs(gz) <= abs(tz) + 1e-12 and gz * tz >= 0.0  # yaw only cut, never flipped
+        assert abs(gz) <= abs(tz) + 1e-12 and math.copysign(1.0, tz) * gz >= -1e-12  # cut, never flipped
 
 
 def test_yaw_is_cut_before_roll_pitch_and_collective_shifts_last():

@@ -69,7 +69,6 @@ class SimulatedQuadrotor:
             position = (position[0], position[1], 0.0)
         elif position[2] >= 0.0:
             raise ValueError(f"a vehicle starting in the air needs z < 0 (NED, above the ground), got z = {position[2]}")
-        self.config = config
         self.dt = 1.0 / sim.physics_rate_hz
         self.wind: WindModel = wind if wind is not None else ForceWind(ConstantForce((0.0, 0.0, 0.0)))
         self.mixer = Mixer(vehicle)

@@ -45,7 +45,7 @@ class RigidBody:
     """State and integrator of the airframe; all values plain floats, SI, NED/FRD."""
 
     __slots__ = (
-        "mass_kg", "inertia_kg_m2", "_inv_i", "_gyro_c",
+        "mass_kg", "_inv_i", "_gyro_c",
         "px", "py", "pz", "vx", "vy", "vz", "qw", "qx", "qy", "qz", "wx", "wy", "wz",
         "on_ground", "touchdown_speed_m_s", "_accel_inputs",
     )
@@ -53,7 +53,6 @@ class RigidBody:
     def __init__(self, vehicle: VehicleConfig, position_ned, quaternion, on_ground: bool = False):
         self.mass_kg = vehicle.mass_kg
         ixx, iyy, izz = vehicle.inertia_kg_m2
-        self.inertia_kg_m2 = (ixx, iyy, izz)
         self._inv_i = (1.0 / ixx, 1.0 / iyy, 1.0 / izz)
         # Euler's equations for a diagonal inertia: wx' = tx/Ixx + (Iyy - Izz)/Ixx wy wz ...
         self._gyro_c = ((iyy - izz) / ixx, (izz - ixx) / iyy, (ixx - iyy) / izz)
