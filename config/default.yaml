@@ -370,6 +370,9 @@ logging:                            # flight logs (issue 6)
 replay:                             # stwind-companion replay LOG: wind forces from flight logs (issue 3)
   rate_hz: 50.0                     # Hz, fixed step the log is resampled onto (= controller.rate_hz: the observer's live step)
   max_gap_s: 0.5                    # s, a longer hole in velocity, attitude or thrust restarts the observer
+  # s after a take-off or an observer restart before the estimate is scored against a
+  # logged true force (the fake autopilot's NAMED_VALUE_FLOAT SIM_WF_N / SIM_WF_E)
+  settle_s: 3.0
   # Learn the ratio true/logged thrust from the vertical dynamics in flight (SPEC 4.5,
   # thrust_scale section): logs report a stale hover throttle (0.39 in the shared SITL
   # logs for a true ~0.367), which would scale F_hat by the same error.

@@ -14,6 +14,10 @@ hover throttle a log reports can be stale by 5-25 % (the shared SITL logs say 0.
 while the vehicle hovered at ~0.367), and a mis-scaled thrust mis-scales F_hat by the
 same factor. ``replay.learn_thrust_scale: false`` keeps k = 1.
 
+Truth: where the log carries the true force (the fake autopilot's, see :mod:`.tlog`) it
+is resampled alongside, for scoring the estimate ``replay.settle_s`` after each take-off
+or observer restart (:mod:`.summary`).
+
 Mass: F_hat in N needs the vehicle's mass (``--mass-kg`` or ``vehicle.mass_kg``);
 F_hat / m in m/s^2 does not (the observer is linear in m). The alarm levels of the
 config are set for ``vehicle.mass_kg`` and ``limits.angle_max_deg``; ``replay.
@@ -110,6 +114,8 @@ class ReplayResult:
     armed: np.ndarray               # (N,) bool
     flying: np.ndarray              # (N,) bool
     alarm_level: np.ndarray         # (N,) int, AlarmLevel
+    settled: np.ndarray             # (N,) bool: replay.settle_s past a take-off and an observer restart
+    true_force_n: np.ndarray | None = None  # (N, 2) logged truth (NaN where none), if the log has it
     events: list[AlarmEvent] = field(default_factory=list)
 
     @property
@@ -153,6 +159,8 @@ def replay_flight(flight: FlightLog, config, mass_kg: float, mass_source: str) -
     alarm = WindAlarm(thresholds.warn_force_n, thresholds.warn_hold_s, thresholds.alarm_force_n, thresholds.alarm_hold_s)
 
     n = grid.size
+    settled = np.zeros(n, dtype=bool)
+    started_s = -math.inf  # the observer's last restart or the last take-off
     force = np.full((n, 2), np.nan)
     thrust = np.full(n, np.nan)
     scale_k = np.ones(n)
@@ -172,6 +180,10 @@ def replay_flight(flight: FlightLog, config, mass_kg: float, mass_source: str) -
         if restart:
             observer.reset()
             restart = False
+            started_s = grid[k]
+        if flying[k] and not was_flying:
+            started_s = max(started_s, grid[k])
+        settled[k] = grid[k] - started_s >= rc.settle_s
         roll, pitch, yaw = att[k]
         thrust_raw = weight * ratio[k, 0]
         learning = rc.learn_thrust_scale and flying[k]
@@ -192,10 +204,15 @@ def replay_flight(flight: FlightLog, config, mass_kg: float, mass_source: str) -
         was_flying = bool(flying[k])
     for event in events:
         log.info("%.2f s: %s", event.time_s, event.message())
+    truth = None
+    if flight.true_force is not None and len(flight.true_force) >= 2:
+        truth, ok_truth = resample(flight.true_force, grid, rc.max_gap_s)
+        truth[~ok_truth] = np.nan
     return ReplayResult(
         flight=flight, mass_kg=mass_kg, mass_source=mass_source, thresholds=thresholds, rate_hz=rc.rate_hz,
         time_s=grid, valid=valid, velocity_ned=vel, attitude_rad=att, thrust_n=thrust, thrust_scale=scale_k,
-        force_n=force, mode=flight.mode.at(grid), armed=armed, flying=flying, alarm_level=level, events=events,
+        force_n=force, mode=flight.mode.at(grid), armed=armed, flying=flying, alarm_level=level, settled=settled,
+        true_force_n=truth, events=events,
     )
 
 

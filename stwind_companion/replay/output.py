@@ -15,6 +15,7 @@ from stwind_companion.replay.engine import LEVEL_NAMES, ReplayResult
 CSV_COLUMNS = (
     "time_s", "fx_n", "fy_n", "fx_m_s2", "fy_m_s2", "force_n", "accel_m_s2", "alarm_state", "mode", "armed", "flying",
     "valid", "thrust_n", "thrust_scale", "roll_deg", "pitch_deg", "yaw_deg", "tilt_deg", "vn_m_s", "ve_m_s", "vd_m_s",
+    "true_fx_n", "true_fy_n",
 )
 
 
@@ -31,6 +32,7 @@ def write_csv(result: ReplayResult, path: Path) -> Path:
     r = result
     acc = r.accel_m_s2
     mag = r.force_magnitude_n
+    truth = r.true_force_n if r.true_force_n is not None else np.full((r.time_s.size, 2), np.nan)
     path.parent.mkdir(parents=True, exist_ok=True)
     with path.open("w", newline="") as fh:
         w = csv.writer(fh)
@@ -45,6 +47,7 @@ def write_csv(result: ReplayResult, path: Path) -> Path:
                 f"{rad_to_deg(roll):.3f}", f"{rad_to_deg(pitch):.3f}", f"{rad_to_deg(yaw) % 360.0:.3f}",
                 f"{rad_to_deg(tilt_angle(roll, pitch)):.3f}",
                 f"{r.velocity_ned[k, 0]:.4f}", f"{r.velocity_ned[k, 1]:.4f}", f"{r.velocity_ned[k, 2]:.4f}",
+                _num(truth[k, 0], ".4f"), _num(truth[k, 1], ".4f"),
             ))
     return path
 
@@ -71,6 +74,10 @@ def format_text(summary: dict) -> str:
                      f" flew {lv['flight_time_above_s']:.2f} s above")
     th = s["thresholds"]
     lines.append(f"  levels: scaling '{th['scaling']}' x{th['factor']}, tilt capacity {th['capacity_n']} N at {th['angle_max_deg']} deg")
+    if s["truth"]:
+        tr = s["truth"]
+        lines.append(f"  vs the logged true force ({tr['source']}, {tr['scored_s']:.1f} s scored from {tr['first_scored_s']:.1f} s):"
+                     f" RMS error {tr['rms_error_n']:.3f} N = {100 * tr['rms_error_fraction']:.1f} % of {tr['mean_true_force_n']:.2f} N")
     if s["peak_flying"]:
         p = s["peak_flying"]
         lines.append(f"  peak in flight: {p['force_n']:.2f} N ({p['accel_m_s2']:.3f} m/s^2) at {p['time_s']:.2f} s, toward {p['points_to_deg']:.0f} deg")
@@ -99,6 +106,9 @@ def plot(result: ReplayResult, path: Path) -> Path:
     ax.plot(t, r.force_n[:, 0], lw=0.9, label="F_x (north)")
     ax.plot(t, r.force_n[:, 1], lw=0.9, label="F_y (east)")
     ax.plot(t, r.force_magnitude_n, "k", lw=0.6, alpha=0.6, label="|F_xy|")
+    if r.true_force_n is not None:
+        ax.plot(t, r.true_force_n[:, 0], "C0--", lw=0.8, label="F_x true")
+        ax.plot(t, r.true_force_n[:, 1], "C1--", lw=0.8, label="F_y true")
     for level, color, name in ((th.warn_force_n, "orange", "warning"), (th.alarm_force_n, "red", "alarm")):
         ax.axhline(level, color=color, lw=0.9, ls="-.", label=f"{name} {level:.2f} N")
     # on the ground the estimate measures the ground's reaction: grey those stretches out

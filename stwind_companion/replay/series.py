@@ -76,6 +76,7 @@ class FlightLog:
     params: dict[str, float]
     hover_throttle: float                # the hover throttle thrust_ratio is scaled with
     warnings: list[str] = field(default_factory=list)
+    true_force: Channel | None = None    # (fx, fy) N NED, where a simulator logged its truth
 
     @property
     def sources(self) -> dict[str, str]:

@@ -5,7 +5,9 @@ A phase is a stretch of constant (flight mode, flying): e.g. "GUIDED on the grou
 mean force vector and where it points, and the time spent above the warning and alarm
 levels. Overall: when the warning and the alarm would have fired (the shared
 :class:`~stwind_companion.alarm.WindAlarm`, with its hold times) and how long the
-vehicle flew above each level (no hold time: every sample above counts).
+vehicle flew above each level (no hold time: every sample above counts). Where the log
+carries the true force, the estimate's error against it in flight, ``replay.settle_s``
+after each take-off or observer restart.
 """
 
 from __future__ import annotations
@@ -70,6 +72,17 @@ def summarize(result: ReplayResult) -> dict:
                 "fired_at_s": [_round(e.time_s, 2) for e in fired],
                 "flight_time_above_s": _round(np.count_nonzero(flying & (mag > force_n)) * dt, 2)}
 
+    truth = None
+    if r.true_force_n is not None:
+        scored = flying & r.settled & np.all(np.isfinite(r.true_force_n), axis=1)
+        if scored.any():
+            err = np.hypot(*(r.force_n[scored] - r.true_force_n[scored]).T)
+            true_mag = np.hypot(*r.true_force_n[scored].T)
+            rms = float(np.sqrt(np.mean(err**2)))
+            truth = {"source": r.flight.true_force.source, "first_scored_s": _round(r.time_s[scored][0], 2),
+                     "scored_s": _round(np.count_nonzero(scored) * dt, 2), "mean_true_force_n": _round(true_mag.mean()),
+                     "rms_error_n": _round(rms), "max_error_n": _round(err.max()),
+                     "rms_error_fraction": _round(rms / true_mag.mean()) if true_mag.mean() > 0 else None}
     # the learned thrust scale in flight (at touchdown, before the land detector fires,
     # the ground carries part of the weight and biases it)
     k_flying = float(np.median(r.thrust_scale[flying])) if flying.any() else 1.0
@@ -93,6 +106,7 @@ def summarize(result: ReplayResult) -> dict:
             "points_to_deg": _round(_direction_deg(*r.force_n[peak]), 1)},
         "thresholds": {"scaling": th.scaling, "factor": _round(th.factor), "angle_max_deg": _round(th.angle_max_deg, 2),
                        "capacity_n": _round(th.capacity_n)},
+        "truth": truth,
         "warning": level_report(AlarmLevel.WARNING, th.warn_force_n, th.warn_hold_s),
         "alarm": level_report(AlarmLevel.ALARM, th.alarm_force_n, th.alarm_hold_s),
         "mode_changes": [{"time_s": _round(t, 3), "mode": m} for t, m in r.flight.mode.changes()],

@@ -14,7 +14,8 @@ without a time field take the newest time_boot_ms received before them):
   (throttle_out in whole percent);
 - mode and armed from HEARTBEAT; flying from EXTENDED_SYS_STATE.landed_state when sent,
   else from HEARTBEAT.system_status (ArduCopter: ACTIVE in flight, STANDBY landed);
-- parameters from PARAM_VALUE (MOT_THST_HOVER, motor curve, SIM_WIND_*, ...).
+- parameters from PARAM_VALUE (MOT_THST_HOVER, motor curve, SIM_WIND_*, ...);
+- the true wind force, where the fake autopilot published it (:data:`TRUE_FORCE_NAMES`).
 
 MAVLink frames carry a checksum, so damage only loses messages (BAD_DATA, counted).
 """
@@ -38,9 +39,12 @@ log = logging.getLogger(__name__)
 
 ML = mavutil.mavlink
 NOT_A_VEHICLE = (ML.MAV_TYPE_GCS, ML.MAV_TYPE_ONBOARD_CONTROLLER)
-TIMED = {"ATTITUDE", "LOCAL_POSITION_NED", "ATTITUDE_TARGET", "GLOBAL_POSITION_INT", "SERVO_OUTPUT_RAW"}
+TIMED = {"ATTITUDE", "LOCAL_POSITION_NED", "ATTITUDE_TARGET", "GLOBAL_POSITION_INT", "SERVO_OUTPUT_RAW", "NAMED_VALUE_FLOAT"}
 WANTED = TIMED | {"HEARTBEAT", "VFR_HUD", "PARAM_VALUE", "EXTENDED_SYS_STATE"}
 THRUST_SOURCES = ("attitude_target", "servo_output_raw", "vfr_hud")
+TRUE_FORCE_NAMES = ("SIM_WF_N", "SIM_WF_E")
+"""NAMED_VALUE_FLOAT pair in which the fake autopilot (``sitl``) publishes the simulator's
+true wind force (N, NED), both with one time_boot_ms: a replay's known truth."""
 
 
 def read_tlog(path: Path, replay_config) -> FlightLog:
@@ -49,13 +53,17 @@ def read_tlog(path: Path, replay_config) -> FlightLog:
 
 
 def read_records(path: Path) -> tuple[dict[str, list[tuple[float, object]]], list[str]]:
-    """(vehicle time s, message) of the WANTED types from the autopilot, and warnings."""
-    records: dict[str, list[tuple[float, object]]] = {name: [] for name in WANTED}
+    """(vehicle time s, message) of the WANTED types from the autopilot, and warnings.
+
+    Each source's untimed messages take that source's newest time stamp; the autopilot is
+    chosen once the whole log is read (its PARAM_VALUEs may come before its HEARTBEAT).
+    """
+    by_source: dict[tuple[int, int], dict[str, list]] = {}
+    now_s: dict[tuple[int, int], float] = {}
+    vehicle = None
     warnings: list[str] = []
     printed: list[str] = []
     bad = 0
-    vehicle = None
-    now_s = None
     last_end = 0
     with captured_output(printed):
         try:
@@ -72,21 +80,14 @@ def read_records(path: Path) -> tuple[dict[str, list[tuple[float, object]]], lis
                 if kind not in WANTED:
                     continue
                 src = (msg.get_srcSystem(), msg.get_srcComponent())
-                if vehicle is None:
-                    if kind != "HEARTBEAT" or msg.autopilot == ML.MAV_AUTOPILOT_INVALID or msg.type in NOT_A_VEHICLE:
-                        continue
+                if vehicle is None and kind == "HEARTBEAT" and msg.autopilot != ML.MAV_AUTOPILOT_INVALID and msg.type not in NOT_A_VEHICLE:
                     vehicle = src
-                if src != vehicle:
-                    continue
                 if kind in TIMED:
-                    stamp = frames.us_to_s(msg.time_usec) if kind == "SERVO_OUTPUT_RAW" else frames.ms_to_s(msg.time_boot_ms)
-                    now_s = stamp
-                elif now_s is None:
-                    stamp = None  # before the first time stamp: kept only for PARAM_VALUE
-                else:
-                    stamp = now_s
+                    now_s[src] = frames.us_to_s(msg.time_usec) if kind == "SERVO_OUTPUT_RAW" else frames.ms_to_s(msg.time_boot_ms)
+                stamp = now_s.get(src)
+                # before the source's first time stamp only its parameters are of use
                 if stamp is not None or kind == "PARAM_VALUE":
-                    records[kind].append((stamp, msg))
+                    by_source.setdefault(src, {}).setdefault(kind, []).append((stamp, msg))
         except Exception as exc:  # noqa: BLE001 - a damaged log may break the parser anywhere
             log.debug("tlog parse stopped", exc_info=True)
             warnings.append(f"reading stopped ({type(exc).__name__}: {exc}); using what was read")
@@ -99,6 +100,7 @@ def read_records(path: Path) -> tuple[dict[str, list[tuple[float, object]]], lis
         warnings.append(f"skipped {bad} damaged MAVLink frames (bad checksum or framing)")
     if vehicle is None:
         raise LogError(f"{path}: no autopilot HEARTBEAT in the log, so no vehicle to replay")
+    records = {name: by_source[vehicle].get(name, []) for name in WANTED}
     return records, warnings
 
 
@@ -132,7 +134,25 @@ def flight_from_records(path: Path, records: dict[str, list], replay_config, war
         params=params,
         hover_throttle=float(hover),
         warnings=warnings,
+        true_force=_true_force(records.get("NAMED_VALUE_FLOAT", []), jump, warnings),
     )
+
+
+def _true_force(named_values, jump: float, warnings: list[str]) -> Channel | None:
+    """Pairs of TRUE_FORCE_NAMES sent at one time stamp -> (fx, fy) samples."""
+    north_name, east_name = TRUE_FORCE_NAMES
+    times, values = [], []
+    north = None
+    for t, m in named_values:
+        name = m.name.rstrip("\x00") if isinstance(m.name, str) else m.name.decode(errors="replace").rstrip("\x00")
+        if name == north_name:
+            north = (t, m.value)
+        elif name == east_name and north is not None and north[0] == t:
+            times.append(t)
+            values.append((north[1], m.value))
+    if not times:
+        return None
+    return make_channel(np.array(times), np.array(values), f"NAMED_VALUE_FLOAT {north_name}/{east_name}", -1e4, 1e4, jump, warnings)
 
 
 def _thrust(path, records, params, replay_config, attitude: Channel, hover: float, warnings) -> Channel:
