@@ -5,7 +5,8 @@ Used by the in-process simulator (stwind_companion.simulation) and by the fake a
 
 1. inner loop (SPEC 6) on the true attitude and gyro -> four actuator values;
 2. motors: ESC curve, exact first-order lag, saturation (SPEC 3);
-3. wind: force over the step from the state at its start;
+3. wind: force over the step from the state at its start (it acts through the centre
+   of mass: no wind moment is modelled, M_wind = 0);
 4. rigid body: RK4 with thrust and torques held at the trapezoid mean of the rotor
    thrusts at the start and end of the step; ground contact.
 
