@@ -83,3 +83,36 @@ class Client:
         self.mav.set_position_target_local_ned_send(
             0, 1, 1, mavlink.MAV_FRAME_LOCAL_NED, type_mask, *ref.position_ned, *ref.velocity_ned, *ref.acceleration_ned, ref.yaw, 0.0
         )
+
+
+def latest(client: Client, msg_type: str, timeout_s: float = 3.0):
+    """The newest ``msg_type`` queued (waits for one): a lock-step client answers that one."""
+    msg = client.recv(msg_type, timeout_s)
+    while msg is not None:
+        newer = client.conn.recv_match(type=msg_type, blocking=False)
+        if newer is None:
+            break
+        msg = newer
+    return msg
+
+
+def fly(client: Client, duration_s: float, setpoint, start_s: float | None = None) -> list:
+    """Companion loop: answer each newest LOCAL_POSITION_NED with ``setpoint(t, msg)``.
+
+    ``t`` is sim time since ``start_s`` (default: the first sample). The last sample is
+    answered too, so a lock-step simulator never waits between two calls. Returns the
+    samples.
+    """
+    samples = []
+    while True:
+        msg = latest(client, "LOCAL_POSITION_NED")
+        if msg is None:
+            raise TimeoutError("no LOCAL_POSITION_NED")
+        t_abs = msg.time_boot_ms / 1000.0
+        if start_s is None:
+            start_s = t_abs
+        t = t_abs - start_s
+        samples.append((t, msg))
+        setpoint(t, msg)
+        if t >= duration_s:
+            return samples

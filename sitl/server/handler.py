@@ -48,7 +48,6 @@ class MessageHandler:
         self.ignored = collections.Counter()
         self.errors = 0
         self.setpoints = 0
-        self.last_setpoint_s = -math.inf
         self._commands = {
             mavlink.MAV_CMD_DO_SET_MODE: self._cmd_set_mode,
             mavlink.MAV_CMD_COMPONENT_ARM_DISARM: self._cmd_arm,
@@ -206,7 +205,6 @@ class MessageHandler:
 
     def _count_setpoint(self) -> None:
         self.setpoints += 1
-        self.last_setpoint_s = self.fw.time_boot_s
 
     # --- parameters -------------------------------------------------------------------
 

@@ -22,17 +22,17 @@ steps its controller on telemetry timestamps (SPEC 4) runs unchanged at any spee
 
 - ``speedup=N`` paces sim time at N x the wall clock (1 = real time); if the CPU cannot
   keep up it runs as fast as it can and does not try to catch up later.
-- ``lockstep=True``: each time LOCAL_POSITION_NED goes out while a client is streaming
-  setpoints (a SET_ATTITUDE_TARGET or SET_POSITION_TARGET_LOCAL_NED arrived within the
-  last ``LOCKSTEP_ACTIVE_S`` of sim time), the loop waits until the next setpoint
-  arrives, or ``autopilot.lockstep_timeout_s`` of wall time has passed, before it
-  advances; after a timeout it free-runs again until the next setpoint (a client that
-  stops streaming costs one timeout, not one per sample). A companion that answers each position sample is then flown exactly one
-  control period later, as fast as both can compute, and the run is repeatable bit
-  for bit (noise off, or from its seed). With no setpoint stream (boot, arming, ground
-  station use) it free-runs, capped at ``speedup`` if one is given. Since samples pile up
-  in the socket while it free-runs, a lock-step client should answer the NEWEST
-  LOCAL_POSITION_NED it has (drain its socket), as SPEC 4.5 asks of the companion anyway.
+- ``lockstep=True``: each time LOCAL_POSITION_NED goes out, the loop waits until a
+  setpoint (SET_ATTITUDE_TARGET or SET_POSITION_TARGET_LOCAL_NED) arrives, or
+  ``autopilot.lockstep_timeout_s`` of wall time has passed, before it advances. After a
+  timeout nobody is taken to be streaming: it free-runs (capped at ``speedup`` if one
+  is given) until the next setpoint arrives, so boot, arming and ground-station use cost
+  one timeout, not one per sample. A companion that requests LOCAL_POSITION_NED and
+  answers every sample from the first is flown exactly one control period after each,
+  as fast as both can compute, and the run is repeatable bit for bit (noise off, or
+  from its seed). Samples pile up in the socket while it free-runs, so a lock-step
+  client should answer the NEWEST LOCAL_POSITION_NED it has (drain its socket), as
+  SPEC 4.5 asks of the companion anyway.
 - ``on_step`` (Python only): called in the loop thread after every period with the
   server, to record truth or inject faults at exact sim times; :meth:`call` runs a
   function in the loop thread between periods (thread-safe access to the firmware).
@@ -62,8 +62,6 @@ from stwind_companion.config import ConfigError, load_config, replace_in
 
 logger = logging.getLogger(__name__)
 
-LOCKSTEP_ACTIVE_S = 1.0
-"""A setpoint within this much sim time means a client is streaming (lock-step waits)."""
 MAX_LAG_S = 0.5
 """In speed-up mode, a backlog larger than this (sim s) is dropped rather than caught up."""
 IDLE_S = 0.002
@@ -298,8 +296,7 @@ class FakeAutopilot:
             position_sent = self._after_step()
             if self.on_step is not None:
                 self.on_step(self)
-            streaming = fw.time_boot_s - self.handler.last_setpoint_s < LOCKSTEP_ACTIVE_S and self.handler.setpoints > timed_out_at
-            if self.lockstep and position_sent and streaming:
+            if self.lockstep and position_sent and self.handler.setpoints > timed_out_at:
                 waiting_since = time.perf_counter()
                 awaited = self.handler.setpoints
                 self.lockstep_waits += 1
