@@ -273,3 +273,12 @@ def rotate_vector(q: Sequence[float], v: Sequence[float]) -> tuple[float, float,
         vy + 2.0 * (w * cy + z * cx - x * cz),
         vz + 2.0 * (w * cz + x * cy - y * cx),
     )
+
+
+def bearing_deg(north: float, east: float) -> float:
+    """Where a horizontal NED vector points: deg clockwise from north, in [0, 360).
+
+    The inverse of :func:`wind_from_direction_to_force_direction` up to the 180 deg
+    FROM/TO flip: a force pushing east has bearing 90.
+    """
+    return math.degrees(math.atan2(east, north)) % 360.0

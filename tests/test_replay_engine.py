@@ -11,7 +11,7 @@ import pytest
 
 from stwind_companion.cli import main as cli_main
 from stwind_companion.config import load_config, replace_in
-from stwind_companion.frames import GRAVITY_M_S2, thrust_axis_ned
+from stwind_companion.frames import GRAVITY_M_S2, bearing_deg, thrust_axis_ned, wind_from_direction_to_force_direction
 from stwind_companion.replay import FlightLog, replay_flight
 from stwind_companion.replay.engine import alarm_thresholds
 from stwind_companion.replay.motors import MotorCurve, vfr_hud_throttle_out
@@ -127,6 +127,12 @@ def test_pwm_to_thrust_inverts_ardupilots_mixer(thrust):
     assert curve.thrust_from_pwm(np.array([1100.0]))[0] == 0.0  # below MOT_SPIN_MIN: no thrust
     with pytest.raises(ValueError):
         MotorCurve(0.65, 0.5, 0.4, 1000.0, 2000.0)
+
+
+def test_bearing_of_a_force():
+    assert [bearing_deg(*v) for v in ((1, 0), (0, 1), (-1, 0), (0, -1))] == [0.0, 90.0, 180.0, 270.0]
+    for from_deg in (0.0, 45.0, 270.0):  # a wind FROM d pushes toward d + 180
+        assert bearing_deg(*wind_from_direction_to_force_direction(from_deg)) == pytest.approx((from_deg + 180.0) % 360.0)
 
 
 def test_vfr_hud_throttle_undoes_the_truncation():

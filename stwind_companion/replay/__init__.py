@@ -9,6 +9,9 @@ that would have fired.
     result = replay_log("00000001.BIN", config, mass_kg=3.0)
     result.force_n, result.accel_m_s2, result.events
 
+Where the log carries the true force (the fake autopilot's NAMED_VALUE_FLOAT SIM_WF_N /
+SIM_WF_E), the summary scores the estimate against it.
+
 Modules: :mod:`.dataflash` and :mod:`.tlog` read logs into a :class:`FlightLog`
 (:mod:`.series`, ArduCopter's throttle chain in :mod:`.motors`); :mod:`.engine` runs the
 observer; :mod:`.summary` and :mod:`.output` report; :mod:`.cli` is the command.

@@ -38,7 +38,7 @@ from stwind_companion.alarm import AlarmEvent, AlarmLevel, WindAlarm
 from stwind_companion.config import replace_in
 from stwind_companion.control.observer import WindObserver, thrust_acceleration_xy
 from stwind_companion.control.thrust import ThrustScaleEstimator
-from stwind_companion.frames import GRAVITY_M_S2, cdeg_to_rad, deg_to_rad
+from stwind_companion.frames import GRAVITY_M_S2, cdeg_to_rad, deg_to_rad, rad_to_deg
 from stwind_companion.replay.series import FlightLog, LogError, resample
 
 log = logging.getLogger(__name__)
@@ -91,7 +91,7 @@ def alarm_thresholds(config, mass_kg: float, params: dict[str, float], warnings:
     else:
         factor = capacity / (config.vehicle.weight_n * math.tan(config.limits.angle_max_rad))
     return AlarmThresholds(rc.threshold_scaling, factor, a.warn_force_n * factor, a.warn_hold_s,
-                           a.alarm_force_n * factor, a.alarm_hold_s, math.degrees(angle), capacity)
+                           a.alarm_force_n * factor, a.alarm_hold_s, rad_to_deg(angle), capacity)
 
 
 @dataclass

@@ -115,9 +115,11 @@ def plot(result: ReplayResult, path: Path) -> Path:
     ax.fill_between(t, 0, 1, where=~r.flying, color="0.85", alpha=0.5, transform=ax.get_xaxis_transform(), label="not flying")
     for level, color in ((1, "orange"), (2, "red")):
         ax.fill_between(t, 0, 1, where=r.alarm_level == level, color=color, alpha=0.12, transform=ax.get_xaxis_transform())
-    for t_change, mode in [(t[0], r.mode[0])] + [c for c in r.flight.mode.changes() if t[0] < c[0] <= t[-1]]:
+    changes = [(t[0], r.mode[0])] + [c for c in r.flight.mode.changes() if t[0] < c[0] <= t[-1]]
+    for i, (t_change, mode) in enumerate(changes):
         ax.axvline(t_change, color="0.4", lw=0.7, ls=":")
-        ax.text(t_change, 0.98, f" {mode}", transform=ax.get_xaxis_transform(), va="top", fontsize=8, color="0.3")
+        # alternate the label height so close mode changes stay readable
+        ax.text(t_change, 0.98 - 0.05 * (i % 2), f" {mode}", transform=ax.get_xaxis_transform(), va="top", fontsize=8, color="0.3")
     ax.secondary_yaxis("right", functions=(lambda f: f / r.mass_kg, lambda a: a * r.mass_kg)).set_ylabel("F / m (m/s^2)")
     finite = r.force_n[np.isfinite(r.force_n)]
     span = max(th.alarm_force_n, float(np.abs(finite).max()) if finite.size else 0.0) * 1.15

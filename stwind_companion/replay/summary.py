@@ -17,12 +17,8 @@ import math
 import numpy as np
 
 from stwind_companion.alarm import AlarmLevel
+from stwind_companion.frames import bearing_deg
 from stwind_companion.replay.engine import ReplayResult
-
-
-def _direction_deg(fx: float, fy: float) -> float:
-    """Where a NED force points, deg clockwise from north in [0, 360)."""
-    return math.degrees(math.atan2(fy, fx)) % 360.0
 
 
 def _segments(keys: list) -> list[tuple[int, int]]:
@@ -60,7 +56,7 @@ def summarize(result: ReplayResult) -> dict:
                 "peak_time_s": _round(r.time_s[i_peak], 2),
                 "mean_force_n": _round(mag[sel].mean()), "mean_accel_m_s2": _round(mag[sel].mean() / r.mass_kg),
                 "mean_force_ned_n": [_round(mean_vec[0]), _round(mean_vec[1])],
-                "mean_force_points_to_deg": _round(_direction_deg(*mean_vec), 1),
+                "mean_force_points_to_deg": _round(bearing_deg(*mean_vec), 1),
                 "time_above_warn_s": _round(np.count_nonzero(sel & (mag > th.warn_force_n)) * dt, 2),
                 "time_above_alarm_s": _round(np.count_nonzero(sel & (mag > th.alarm_force_n)) * dt, 2),
             })
@@ -103,7 +99,7 @@ def summarize(result: ReplayResult) -> dict:
         "hover_throttle_effective": _round(r.flight.hover_throttle / k_flying),
         "peak_flying": None if peak is None else {
             "force_n": _round(mag[peak]), "accel_m_s2": _round(mag[peak] / r.mass_kg), "time_s": _round(r.time_s[peak], 2),
-            "points_to_deg": _round(_direction_deg(*r.force_n[peak]), 1)},
+            "points_to_deg": _round(bearing_deg(*r.force_n[peak]), 1)},
         "thresholds": {"scaling": th.scaling, "factor": _round(th.factor), "angle_max_deg": _round(th.angle_max_deg, 2),
                        "capacity_n": _round(th.capacity_n)},
         "truth": truth,
