@@ -367,6 +367,24 @@ logging:                            # flight logs (issue 6)
   csv: true                         # per-cycle table: state, reference, command, wind, alarm
   status_period_s: 1.0              # s of wall time between live status lines
 
+service:                            # on the drone under systemd (issue 4; systemd/stwind-companion.service)
+  # SIGTERM (systemctl stop, shutdown) while the companion flies the vehicle: request
+  # this mode, confirm it from HEARTBEAT, then exit. LAND (default) | BRAKE | LOITER;
+  # a landing already under way stays LAND. The pilot's own modes are never changed.
+  exit_mode: LAND
+  # Started with the vehicle armed and flying in GUIDED (the service restarted
+  # mid-flight, e.g. after a watchdog kill): request this mode and never silently
+  # re-engage. LAND (default) | BRAKE | LOITER. With supervisor.engage on_guided the
+  # companion then waits for the pilot to select GUIDED again; with auto it exits.
+  on_restart_in_flight: LAND
+  # s (vehicle time): the exit mode must show in HEARTBEAT.custom_mode within this,
+  # else the exit is reported as failed (status 1). Below the unit's TimeoutStopSec (30 s).
+  exit_confirm_timeout_s: 10.0
+  # stwind-companion check (preflight, never arms):
+  check_heartbeat_timeout_s: 10.0   # s, wait for the autopilot's first HEARTBEAT
+  check_rate_window_s: 3.0          # s of vehicle time (time_boot_ms) the message rates are measured over
+  check_min_rate_fraction: 0.8      # a stream passes at >= this fraction of its configured rate
+
 replay:                             # stwind-companion replay LOG: wind forces from flight logs (issue 3)
   rate_hz: 50.0                     # Hz, fixed step the log is resampled onto (= controller.rate_hz: the observer's live step)
   max_gap_s: 0.5                    # s, a longer hole in velocity, attitude or thrust restarts the observer

@@ -466,6 +466,18 @@ class LoggingConfig:
 
 
 @dataclass(frozen=True)
+class ServiceConfig:
+    """The companion as a systemd service (issue 4): stop and restart safety, ``check``."""
+
+    exit_mode: Literal["LAND", "BRAKE", "LOITER"]
+    on_restart_in_flight: Literal["LAND", "BRAKE", "LOITER"]
+    exit_confirm_timeout_s: float = num(gt=0)
+    check_heartbeat_timeout_s: float = num(gt=0)
+    check_rate_window_s: float = num(gt=0)
+    check_min_rate_fraction: float = num(gt=0, le=1)
+
+
+@dataclass(frozen=True)
 class ReplayParamDefaults:
     """ArduCopter's defaults for the parameters a log may lack (issue 3, replay)."""
 
@@ -507,6 +519,7 @@ class Config:
     supervisor: SupervisorConfig
     mission: MissionConfig
     logging: LoggingConfig
+    service: ServiceConfig
     replay: ReplayConfig
     source_files: tuple[str, ...] = ()
 
