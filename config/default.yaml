@@ -391,6 +391,13 @@ replay:                             # stwind-companion replay LOG: wind forces f
   # s after a take-off or an observer restart before the estimate is scored against a
   # logged true force (the fake autopilot's NAMED_VALUE_FLOAT SIM_WF_N / SIM_WF_E)
   settle_s: 3.0
+  # On the ground although the autopilot says flying (its land detector may not fire in
+  # wind, SPEC 8): vertical thrust below this fraction of the weight with |vd| below
+  # ground_max_climb_m_s for ground_hold_s. Airborne such a thrust deficit drops the
+  # vehicle at >= 0.4 g: |vd| would pass 2 m/s within the hold time.
+  ground_thrust_fraction: 0.6
+  ground_max_climb_m_s: 0.3         # m/s
+  ground_hold_s: 0.5                # s
   # Learn the ratio true/logged thrust from the vertical dynamics in flight (SPEC 4.5,
   # thrust_scale section): logs report a stale hover throttle (0.39 in the shared SITL
   # logs for a true ~0.367), which would scale F_hat by the same error.

@@ -498,6 +498,9 @@ class ReplayConfig:
     rate_hz: float = num(gt=0, le=1000)
     max_gap_s: float = num(gt=0)
     settle_s: float = num(ge=0)
+    ground_thrust_fraction: float = num(gt=0, lt=1)
+    ground_max_climb_m_s: float = num(gt=0)
+    ground_hold_s: float = num(gt=0)
     learn_thrust_scale: bool
     hover_throttle: float = num(ge=0, lt=1)  # 0: the log's own
     threshold_scaling: Literal["none", "mass", "capacity"]

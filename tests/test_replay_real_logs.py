@@ -123,7 +123,11 @@ def test_phases_modes_and_flying_follow_the_autopilot(replays):
     guided = summary["phases"][1]
     assert 5.0 < guided["mean_force_n"] < 7.0 and guided["peak_force_n"] > guided["mean_force_n"]
     assert guided["mean_force_points_to_deg"] == pytest.approx(90.0, abs=3.0)  # east
-    assert summary["flight_time_s"] == pytest.approx(114.807 - 55.554, abs=0.1)  # EV 28 -> EV 18
+    # take-off: EV 28 (NOT_LANDED) at 55.554 s; touchdown: the simulator's "SIM Hit ground"
+    # at 113.218 s, seen from the thrust 1.6 s before the land detector's EV 18 (114.807 s)
+    assert guided["start_s"] == pytest.approx(55.554, abs=0.03)
+    assert 113.2 < land["end_s"] < 114.2
+    assert summary["flight_time_s"] == pytest.approx(land["end_s"] - guided["start_s"], abs=0.05)
     # the 3 kg vehicle against its 30 deg capacity: 5 m/s of wind is far from any alarm
     assert summary["thresholds"]["capacity_n"] == pytest.approx(MASS_KG * GRAVITY_M_S2 * math.tan(math.radians(30)), rel=1e-6)
     assert summary["warning"]["fired_at_s"] == [] and summary["alarm"]["fired_at_s"] == []

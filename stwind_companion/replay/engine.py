@@ -24,6 +24,9 @@ config are set for ``vehicle.mass_kg`` and ``limits.angle_max_deg``; ``replay.
 threshold_scaling`` maps them to the logged vehicle (:func:`alarm_thresholds`). The
 :class:`~stwind_companion.alarm.WindAlarm` is the app's, restarted at each take-off
 and fed only in flight (on the ground the estimate measures the ground's reaction).
+Flying is the autopilot's land detector, overruled where the vertical thrust is far
+below the weight with no vertical motion (``replay.ground_*``): in a strong wind
+ArduCopter's detector may never fire after touchdown (SPEC 8).
 """
 
 from __future__ import annotations
@@ -112,7 +115,7 @@ class ReplayResult:
     force_n: np.ndarray             # (N, 2) F_hat x, y (NaN where invalid)
     mode: list[str]
     armed: np.ndarray               # (N,) bool
-    flying: np.ndarray              # (N,) bool
+    flying: np.ndarray              # (N,) bool: the autopilot says so, and no ground contact seen
     alarm_level: np.ndarray         # (N,) int, AlarmLevel
     settled: np.ndarray             # (N,) bool: replay.settle_s past a take-off and an observer restart
     true_force_n: np.ndarray | None = None  # (N, 2) logged truth (NaN where none), if the log has it
@@ -171,6 +174,7 @@ def replay_flight(flight: FlightLog, config, mass_kg: float, mass_source: str) -
     restart = True
     learned_prev = False
     was_flying = False
+    low_since = None
     for k in range(n):
         if not valid[k]:
             restart = True
@@ -181,12 +185,21 @@ def replay_flight(flight: FlightLog, config, mass_kg: float, mass_source: str) -
             observer.reset()
             restart = False
             started_s = grid[k]
+        roll, pitch, yaw = att[k]
+        thrust_raw = weight * ratio[k, 0]
+        # ground contact the autopilot did not report: airborne, a vertical thrust below
+        # ground_thrust_fraction of the weight would drop the vehicle at >= 0.4 g, so it
+        # cannot last ground_hold_s while |vd| stays small (SPEC 8: in wind ArduCopter's
+        # land detector may never fire after touchdown)
+        low = (thrust_raw * scale * math.cos(roll) * math.cos(pitch) < rc.ground_thrust_fraction * weight
+               and abs(vel[k, 2]) < rc.ground_max_climb_m_s)
+        low_since = (low_since if low_since is not None else grid[k]) if low else None
+        if low_since is not None and grid[k] - low_since >= rc.ground_hold_s:
+            flying[k] = False
         if flying[k] and not was_flying:
             started_s = max(started_s, grid[k])
         settled[k] = grid[k] - started_s >= rc.settle_s
-        roll, pitch, yaw = att[k]
-        thrust_raw = weight * ratio[k, 0]
-        learning = rc.learn_thrust_scale and flying[k]
+        learning = rc.learn_thrust_scale and flying[k] and not low
         if learning:
             scale = scale_estimator.update(vel[k, 2], thrust_raw, roll, pitch, dt if learned_prev else 0.0)
         learned_prev = learning

@@ -81,12 +81,14 @@ def format_text(summary: dict) -> str:
     if s["peak_flying"]:
         p = s["peak_flying"]
         lines.append(f"  peak in flight: {p['force_n']:.2f} N ({p['accel_m_s2']:.3f} m/s^2) at {p['time_s']:.2f} s, toward {p['points_to_deg']:.0f} deg")
-    lines.append(f"  {'phase':<22}{'from s':>8}{'to s':>8}{'peak N':>9}{'mean N':>9}{'toward':>8}{'>warn s':>9}{'>alarm s':>9}")
+    lines.append(f"  {'phase':<22}{'from s':>8}{'to s':>8}{'peak N':>9}{'mean N':>9}{'toward':>8}{'>warn s':>9}{'>alarm s':>9}"
+                 + (f"{'err N':>9}" if s["truth"] else ""))
     for ph in s["phases"]:
         name = f"{ph['mode']} {'flying' if ph['flying'] else 'ground'}"
         if "peak_force_n" in ph:
+            truth = f"{ph['rms_error_n']:>9.3f}" if "rms_error_n" in ph else ""
             lines.append(f"  {name:<22}{ph['start_s']:>8.1f}{ph['end_s']:>8.1f}{ph['peak_force_n']:>9.2f}{ph['mean_force_n']:>9.2f}"
-                         f"{ph['mean_force_points_to_deg']:>8.0f}{ph['time_above_warn_s']:>9.2f}{ph['time_above_alarm_s']:>9.2f}")
+                         f"{ph['mean_force_points_to_deg']:>8.0f}{ph['time_above_warn_s']:>9.2f}{ph['time_above_alarm_s']:>9.2f}{truth}")
         else:
             lines.append(f"  {name:<22}{ph['start_s']:>8.1f}{ph['end_s']:>8.1f}   (no valid samples)")
     lines += [f"  warning: {w}" for w in s["log_warnings"]]

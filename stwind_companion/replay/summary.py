@@ -35,6 +35,19 @@ def _round(x: float, nd: int = 4) -> float | None:
     return None if x is None or not math.isfinite(x) else round(float(x), nd)
 
 
+def _truth_error(r: ReplayResult, sel: np.ndarray) -> dict:
+    """|F_hat - F_true| over the selected samples that have a logged truth ({} if none)."""
+    scored = sel & r.valid & np.all(np.isfinite(r.true_force_n), axis=1)
+    if not scored.any():
+        return {}
+    err = np.hypot(*(r.force_n[scored] - r.true_force_n[scored]).T)
+    true_mag = np.hypot(*r.true_force_n[scored].T)
+    rms = float(np.sqrt(np.mean(err**2)))
+    return {"first_scored_s": _round(r.time_s[scored][0], 2), "scored_s": _round(np.count_nonzero(scored) / r.rate_hz, 2),
+            "mean_true_force_n": _round(true_mag.mean()), "rms_error_n": _round(rms), "max_error_n": _round(err.max()),
+            "rms_error_fraction": _round(rms / true_mag.mean()) if true_mag.mean() > 0 else None}
+
+
 def summarize(result: ReplayResult) -> dict:
     r, th = result, result.thresholds
     dt = 1.0 / r.rate_hz
@@ -60,6 +73,8 @@ def summarize(result: ReplayResult) -> dict:
                 "time_above_warn_s": _round(np.count_nonzero(sel & (mag > th.warn_force_n)) * dt, 2),
                 "time_above_alarm_s": _round(np.count_nonzero(sel & (mag > th.alarm_force_n)) * dt, 2),
             })
+            if r.true_force_n is not None:
+                entry.update(_truth_error(r, sel & r.flying & r.settled))
         phases.append(entry)
 
     def level_report(level: AlarmLevel, force_n: float, hold_s: float) -> dict:
@@ -70,15 +85,9 @@ def summarize(result: ReplayResult) -> dict:
 
     truth = None
     if r.true_force_n is not None:
-        scored = flying & r.settled & np.all(np.isfinite(r.true_force_n), axis=1)
-        if scored.any():
-            err = np.hypot(*(r.force_n[scored] - r.true_force_n[scored]).T)
-            true_mag = np.hypot(*r.true_force_n[scored].T)
-            rms = float(np.sqrt(np.mean(err**2)))
-            truth = {"source": r.flight.true_force.source, "first_scored_s": _round(r.time_s[scored][0], 2),
-                     "scored_s": _round(np.count_nonzero(scored) * dt, 2), "mean_true_force_n": _round(true_mag.mean()),
-                     "rms_error_n": _round(rms), "max_error_n": _round(err.max()),
-                     "rms_error_fraction": _round(rms / true_mag.mean()) if true_mag.mean() > 0 else None}
+        report = _truth_error(r, flying & r.settled)
+        if report:
+            truth = {"source": r.flight.true_force.source, **report}
     # the learned thrust scale in flight (at touchdown, before the land detector fires,
     # the ground carries part of the weight and biases it)
     k_flying = float(np.median(r.thrust_scale[flying])) if flying.any() else 1.0
