@@ -44,6 +44,7 @@ def register(sub) -> None:
 def run_main(args) -> int:
     from stwind_companion.app.runner import Flight
     from stwind_companion.mavlink import CommandFailed, EngageRefused, LinkError
+    from stwind_companion.service import ServiceRun
 
     config = load_config(args.config)
     if args.engage:
@@ -52,16 +53,17 @@ def run_main(args) -> int:
         raise CommandError(f"--time-scale must be > 0, got {args.time_scale}")
     flight = Flight(config, url=args.connect, mission=args.mission, controller=args.controller,
                     log_dir=args.log_dir, time_scale=args.time_scale)
+    # issue 4: sd_notify, SIGTERM -> exit mode, restart-in-flight policy around connect + run
+    service = ServiceRun(config, flight)
     try:
-        flight.connect()
-        outcome = flight.run(on_status=lambda line: log.info("%s", line))
+        code = service.fly(on_status=lambda line: log.info("%s", line))
     except (LinkError, EngageRefused, CommandFailed) as exc:
         raise CommandError(str(exc)) from None
     finally:
         summary = flight.close()
     print(json.dumps({"outcome": summary.get("outcome", {}).get("reason"), "metrics": summary.get("metrics"),
                       "log_folder": summary.get("log_folder")}, default=str))
-    return 0 if outcome.ok else 1
+    return code
 
 
 def demo_main(args) -> int:
