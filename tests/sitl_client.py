@@ -14,7 +14,7 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink  # noqa: E402
 
 from stwind_companion.config import load_config  # noqa: E402
 
-FAST_BOOT = {"ready_s": 0.5, "ekf_attitude_s": 1.0, "gps_detected_s": 1.5, "ekf_origin_s": 2.0, "arm_ready_s": 2.5, "ekf_position_s": 4.0}
+FAST_BOOT = {"ready_s": 0.5, "ekf_attitude_s": 1.0, "gps_detected_s": 1.5, "ekf_origin_s": 2.0, "arm_ready_s": 2.5, "ekf_position_s": 8.0}
 """A start-up timeline 10x shorter than ArduCopter's, same order of events."""
 
 
@@ -36,6 +36,7 @@ class Client:
             self.conn.setup_signing(key, sign_outgoing=True)
         self.mav = self.conn.mav
         self.texts: list[str] = []
+        self.last_time_boot_s = 0.0  # newest time_boot_ms seen: the sim clock as received
         self.heartbeat()
 
     def close(self) -> None:
@@ -55,6 +56,7 @@ class Client:
                 continue
             if msg.get_type() == "STATUSTEXT":
                 self.texts.append(msg.text)
+            self.last_time_boot_s = max(self.last_time_boot_s, getattr(msg, "time_boot_ms", 0) / 1000.0)
             if (types is None or msg.get_type() in types) and (condition is None or condition(msg)):
                 return msg
         return None

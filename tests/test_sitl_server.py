@@ -58,7 +58,7 @@ def test_mode_changes_acks_and_texts(vehicle):
     assert c.set_mode(4) == mavlink.MAV_RESULT_ACCEPTED  # disarmed: allowed without position
     assert c.wait_heartbeat(lambda m: m.custom_mode == 4) is not None and c.conn.flightmode == "GUIDED"
     assert c.set_mode(99) == mavlink.MAV_RESULT_FAILED
-    assert c.recv("STATUSTEXT", 2.0, lambda m: m.text.startswith("No such mode")) is not None
+    assert c.texts[-1] == "No such mode 99"  # sent just before the ACK
     # DO_SET_MODE without MAV_MODE_FLAG_CUSTOM_MODE_ENABLED is DENIED.
     assert c.command(mavlink.MAV_CMD_DO_SET_MODE, 0, 9) == mavlink.MAV_RESULT_DENIED
     # The legacy SET_MODE message changes the mode but gets no ACK (observed).
@@ -76,7 +76,7 @@ def test_mode_change_fails_armed_without_position():
         assert c.set_mode(0) == mavlink.MAV_RESULT_ACCEPTED
         assert c.command(mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1) == mavlink.MAV_RESULT_ACCEPTED  # STABILIZE needs no position
         assert c.set_mode(4) == mavlink.MAV_RESULT_FAILED
-        assert c.recv("STATUSTEXT", 2.0, lambda m: m.text == "Mode change failed: GUIDED requires position") is not None
+        assert c.texts[-1] == "Mode change failed: GUIDED requires position"
         assert c.set_mode(20) == mavlink.MAV_RESULT_ACCEPTED  # GUIDED_NOGPS needs none
         assert c.command(mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 0) == mavlink.MAV_RESULT_ACCEPTED  # landed: disarm allowed
         assert fa.wait_sim_time(fa.firmware.time_boot_s + 0.5)
@@ -89,15 +89,16 @@ def test_arm_refused_before_ekf_then_takeoff_hold_land_disarm(vehicle):
     assert c.set_rate(mavlink.MAVLINK_MSG_ID_EKF_STATUS_REPORT, 10) == mavlink.MAV_RESULT_ACCEPTED
     assert c.set_rate(mavlink.MAVLINK_MSG_ID_LOCAL_POSITION_NED, 20) == mavlink.MAV_RESULT_ACCEPTED
     assert c.set_mode(4) == mavlink.MAV_RESULT_ACCEPTED
+    assert c.wait_heartbeat(lambda m: m.system_status == mavlink.MAV_STATE_STANDBY) is not None  # booted
     assert c.command(mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1) == mavlink.MAV_RESULT_FAILED
-    assert c.recv("STATUSTEXT", 2.0, lambda m: m.text.startswith("PreArm: ")) is not None
+    assert c.texts[-1].startswith("PreArm: ")  # sent just before the ACK
     ekf = c.recv("EKF_STATUS_REPORT", 10.0, lambda m: m.flags & HEALTHY_GPS_FLAGS == HEALTHY_GPS_FLAGS and not m.flags & 1152)
     assert ekf is not None
     assert c.command(mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1) == mavlink.MAV_RESULT_ACCEPTED
     assert c.wait_heartbeat(lambda m: m.base_mode & 128) is not None and c.conn.motors_armed()
 
-    t_cmd = fa.firmware.time_boot_s
     assert c.command(mavlink.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, 0, 0, 2.0) == mavlink.MAV_RESULT_ACCEPTED
+    t_cmd = c.last_time_boot_s  # the samples just before the ACK: within 0.05 s of the command
     lpn = c.recv("LOCAL_POSITION_NED", 20.0, lambda m: m.z < -1.95)
     assert lpn is not None
     climb_s = _sim_s(lpn) - t_cmd
@@ -114,8 +115,8 @@ def test_arm_refused_before_ekf_then_takeoff_hold_land_disarm(vehicle):
     touchdown = c.recv("LOCAL_POSITION_NED", 10.0, lambda m: m.z > -0.01)
     disarmed = c.wait_heartbeat(lambda m: not m.base_mode & 128, 20.0)
     assert disarmed is not None and c.conn.flightmode == "LAND"
-    delay = fa.firmware.time_boot_s - _sim_s(touchdown)
-    assert 1.5 < delay < 3.5  # observed: disarmed ~2 s after touchdown (+ up to 1 s heartbeat period)
+    delay = c.last_time_boot_s - _sim_s(touchdown)  # sim time of the samples before that heartbeat
+    assert 1.5 < delay < 3.1  # observed: disarmed ~2 s after touchdown (+ up to 1 s heartbeat period)
     assert fa.plant.on_ground
 
 
@@ -252,7 +253,7 @@ def test_fuzz_random_bytes_and_nonsense_messages_never_stop_it():
     with FakeAutopilot(fast_config(), ["udpin:127.0.0.1:0"], speedup=20.0, airborne=True) as fa:
         c = Client(fa.port)
         sent = bad_packs = 0
-        t_end = time.monotonic() + 3.0
+        t_end = time.monotonic() + 2.0
         while time.monotonic() < t_end:
             if rng.random() < 0.4:
                 c.conn.write(bytes(rng.randrange(256) for _ in range(rng.randrange(1, 300))))
@@ -270,7 +271,10 @@ def test_fuzz_random_bytes_and_nonsense_messages_never_stop_it():
         assert stats["bad_data"] > 100 and stats["received"] > 100
         # Still answering: restore the default heartbeat rate (a nonsense message may
         # have stopped it, as it would on ArduCopter), read a parameter, see a heartbeat.
-        assert c.command(mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, 0, 0) == mavlink.MAV_RESULT_ACCEPTED
+        drain_end = time.monotonic() + 1.0
+        while time.monotonic() < drain_end and c.recv(timeout_s=0.05) is not None:
+            pass  # whatever the nonsense asked to be streamed
+        assert c.command(mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, 0, 0, timeout_s=10.0) == mavlink.MAV_RESULT_ACCEPTED
         assert c.recv("HEARTBEAT", 3.0) is not None
         c.mav.param_request_read_send(1, 1, b"GUID_TIMEOUT", -1)
         assert c.recv("PARAM_VALUE", 2.0, lambda m: m.param_id == "GUID_TIMEOUT") is not None

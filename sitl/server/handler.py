@@ -108,6 +108,7 @@ class MessageHandler:
     def _command(self, link, msg, command: int, params) -> None:
         fn = self._commands.get(command)
         result = mavlink.MAV_RESULT_UNSUPPORTED if fn is None else fn(link, msg, params)
+        self.server.flush_texts()  # a refusal's STATUSTEXT goes out before its ACK, as on ArduCopter
         ack = self.server.telemetry.enc.command_ack_encode(command, result, 0, 0, msg.get_srcSystem(), msg.get_srcComponent())
         self.server.send(link, ack)
 

@@ -331,9 +331,7 @@ class FakeAutopilot:
     def _after_step(self) -> bool:
         """Send STATUSTEXTs and what is due; True if a LOCAL_POSITION_NED went out."""
         fw, telemetry = self.firmware, self.telemetry
-        while fw.texts:
-            severity, text = fw.texts.popleft()
-            self.broadcast(telemetry.statustext(severity, text))
+        self.flush_texts()
         now = fw.time_boot_s
         built: dict[int, list] = {}
         position_sent = False
@@ -345,6 +343,13 @@ class FakeAutopilot:
                     link.send(msg, now)
                     position_sent |= msg_id == mavlink.MAVLINK_MSG_ID_LOCAL_POSITION_NED
         return position_sent
+
+    def flush_texts(self) -> None:
+        """Send the firmware's queued STATUSTEXTs on every link now."""
+        texts = self.firmware.texts
+        while texts:
+            severity, text = texts.popleft()
+            self.broadcast(self.telemetry.statustext(severity, text))
 
     def stats(self) -> dict:
         """Counters for tests and the CLI's exit line."""
