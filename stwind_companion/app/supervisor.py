@@ -177,6 +177,11 @@ class Supervisor:
         return self.state is FlightState.DONE
 
     @property
+    def vehicle_time_s(self) -> float | None:
+        """Newest vehicle time (s since boot, from time_boot_ms)."""
+        return self._vehicle_time()
+
+    @property
     def mission_start_s(self) -> float | None:
         """Vehicle time (s since boot) the current mission started; None before."""
         return self._mission_t0 if self._traj is not None else None
