@@ -21,6 +21,7 @@ COMMANDS = (
     "stwind_companion.bench",
     "stwind_companion.replay.cli",
     "stwind_companion.app.cli",
+    "stwind_companion.service.cli",
 )
 
 

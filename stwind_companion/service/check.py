@@ -1,0 +1,421 @@
+"""``stwind-companion check``: the preflight report, never arming (issue 4).
+
+Each item PASSes or FAILs with a line saying how to fix it; INFO items only report.
+In order:
+
+- interpreter (the ``Requires-Python`` of the installed package) and library versions;
+- config: ``default.yaml`` plus the user file load and validate;
+- log folder: ``logging.log_dir`` exists or can be made, and a file can be written;
+- signing key: ``mavlink.signing_key_file`` readable by the owner only (else refused);
+- link and heartbeat: the autopilot's HEARTBEAT from ``mavlink.target_system`` (a
+  heartbeat from another sysid is named), ArduPilot;
+- MAVLink 2 on the autopilot's messages, and signing: signed with our key when one is
+  configured; the autopilot not signing when none is (it would drop our commands);
+- message rates: the streams requested as ``run`` does (SET_MESSAGE_INTERVAL, ACK
+  checked), then measured over ``service.check_rate_window_s`` of vehicle time (from
+  ``time_boot_ms``, so any simulator speed-up measures the same); the required ones
+  (ATTITUDE, LOCAL_POSITION_NED, EKF_STATUS_REPORT) pass at
+  ``service.check_min_rate_fraction`` of the configured rate;
+- EKF: the newest EKF_STATUS_REPORT has ``supervisor.ekf_required_flags``, no
+  CONST_POS_MODE / UNINITIALIZED / GPS_GLITCHING, and variances below FS_EKF_THRESH;
+- GUID_OPTIONS bit 3 (SPEC 4.5), GUID_TIMEOUT above ``link.resume_s`` (a resumed link
+  finds the vehicle still flying the last target), ANGLE_MAX such that the wind alarm
+  level is at most 75 % of the LAND capacity m g tan(ANGLE_MAX) (SPEC 8).
+
+Timeouts are vehicle seconds through a :class:`~stwind_companion.mavlink.VehicleClock`
+(``--time-scale N`` against a simulator at speed-up N).
+"""
+
+from __future__ import annotations
+
+import importlib.metadata
+import json
+import logging
+import math
+import re
+import shutil
+import sys
+import tempfile
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+from stwind_companion.app.supervisor import CAPACITY_MARGIN
+from stwind_companion.config import ConfigError, load_config
+from stwind_companion.frames import GRAVITY_M_S2
+from stwind_companion.mavlink import CommandFailed, EngageRefused, LinkError, VehicleClock, VehicleLink, load_signing_key
+from stwind_companion.mavlink.link import mavutil
+from stwind_companion.mavlink.vehicle import STREAMS, land_capacity_n
+
+log = logging.getLogger(__name__)
+
+PASS, FAIL, INFO = "PASS", "FAIL", "INFO"
+LIBRARIES = ("stwind-companion", "pymavlink", "numpy", "PyYAML", "fastcrc", "lxml", "matplotlib")
+EKF_BAD_FLAGS = 128 | 1024 | 32768
+"""CONST_POS_MODE, UNINITIALIZED (autotest wait_ekf_happy) and GPS_GLITCHING (reference 5)."""
+FS_EKF_THRESH_DEFAULT = 0.8
+MAVLINK_IFLAG_SIGNED = 0x01
+MAVLINK2_MAGIC = 0xFD
+POLL_S = 0.05
+
+
+@dataclass
+class CheckItem:
+    name: str
+    status: str
+    detail: str
+    fix: str | None = None
+
+
+@dataclass
+class CheckReport:
+    url: str
+    items: list[CheckItem] = field(default_factory=list)
+
+    def add(self, name: str, status: str, detail: str, fix: str | None = None) -> CheckItem:
+        item = CheckItem(name, status, detail, fix)
+        self.items.append(item)
+        (log.warning if status == FAIL else log.debug)("check %s: %s %s", name, status, detail)
+        return item
+
+    def item(self, name: str) -> CheckItem | None:
+        return next((i for i in self.items if i.name == name), None)
+
+    @property
+    def failures(self) -> list[CheckItem]:
+        return [i for i in self.items if i.status == FAIL]
+
+    @property
+    def ok(self) -> bool:
+        return not self.failures
+
+    def text(self) -> str:
+        lines = [f"stwind-companion check: {self.url}"]
+        for i in self.items:
+            lines.append(f"  {i.status:<4}  {i.name:<24} {i.detail}")
+            if i.fix:
+                lines.append(f"  {'':<4}  {'':<24} fix: {i.fix}")
+        passed = sum(i.status == PASS for i in self.items)
+        verdict = "ready to fly" if self.ok else "NOT ready to fly"
+        lines.append(f"check: {passed} passed, {len(self.failures)} failed: {verdict}")
+        return "\n".join(lines)
+
+    def as_dict(self) -> dict:
+        return {"url": self.url, "ok": self.ok, "items": [asdict(i) for i in self.items]}
+
+
+class _Traffic:
+    """Message hook: protocol and signing of the autopilot's messages, counts, newest EKF report."""
+
+    def __init__(self):
+        self.total = 0
+        self.mavlink1 = 0
+        self.signed = 0
+        self.counts: dict[str, int] = {}
+        self.named_values: set[str] = set()
+        self.ekf = None
+        self.counting = False
+
+    def __call__(self, msg) -> None:
+        self.total += 1
+        buf = msg.get_msgbuf()
+        if buf and buf[0] != MAVLINK2_MAGIC:
+            self.mavlink1 += 1
+        elif msg.get_header().incompat_flags & MAVLINK_IFLAG_SIGNED:
+            self.signed += 1
+        kind = msg.get_type()
+        if kind == "EKF_STATUS_REPORT":
+            self.ekf = msg
+        if self.counting:
+            self.counts[kind] = self.counts.get(kind, 0) + 1
+            if kind == "NAMED_VALUE_FLOAT":
+                self.named_values.add(str(msg.name))
+
+
+def run_check(config_path=None, url: str | None = None, *, time_scale: float = 1.0,
+              heartbeat_timeout_s: float | None = None, rate_window_s: float | None = None) -> CheckReport:
+    """The whole preflight report (see the module docstring); never arms, never changes a mode."""
+    report = CheckReport(url or "(mavlink.connect)")
+    _environment(report)
+    try:
+        config = load_config(config_path)
+    except ConfigError as exc:
+        report.add("config", FAIL, str(exc), "correct the file named in the message (every key is commented in "
+                   "config/default.yaml)")
+        return report
+    report.url = url or config.mavlink.connect
+    sources = " + ".join(config.source_files)
+    report.add("config", PASS, f"valid: {sources}; engage {config.supervisor.engage}, controller "
+               f"{config.controller.name}, mission {config.mission.name}")
+    _log_folder(report, config)
+    if not _signing_key(report, config):
+        return report
+    traffic = _Traffic()
+    vehicle = _connect(report, config, report.url, VehicleClock(time_scale), traffic,
+                       heartbeat_timeout_s or config.service.check_heartbeat_timeout_s)
+    if vehicle is None:
+        return report
+    try:
+        _rates(report, config, vehicle, traffic, rate_window_s or config.service.check_rate_window_s)
+        _protocol(report, config, vehicle, traffic)  # after the rate window: judged on all its messages
+        _ekf(report, config, vehicle, traffic)
+        _guid_options(report, config, vehicle)
+        _guid_timeout(report, config, vehicle)
+        _angle_max(report, config, vehicle)
+        s = vehicle.decoder.status
+        report.add("vehicle", INFO, f"{s.mode}, {'ARMED' if s.armed else 'disarmed'} (check never arms or changes modes)")
+    finally:
+        vehicle.close()
+    return report
+
+
+# --- the host ------------------------------------------------------------------------------
+
+
+def _environment(report: CheckReport) -> None:
+    running = ".".join(map(str, sys.version_info[:3]))
+    try:
+        needed = importlib.metadata.metadata("stwind-companion")["Requires-Python"] or ""
+    except importlib.metadata.PackageNotFoundError:
+        needed = ""
+    match = re.fullmatch(r"\s*>=\s*(\d+)\.(\d+)\s*", needed)
+    where = f"Python {running} ({sys.executable})"
+    if match is None:
+        report.add("interpreter", INFO, f"{where}; package metadata not found (not installed with pip?)")
+    elif sys.version_info[:2] >= (int(match[1]), int(match[2])):
+        report.add("interpreter", PASS, f"{where}, needs {needed.strip()}")
+    else:
+        report.add("interpreter", FAIL, f"{where}, needs {needed.strip()}",
+                   "install Python 3.11 (e.g. `uv python install 3.11`) and a venv with it (README)")
+    versions = []
+    for name in LIBRARIES:
+        try:
+            versions.append(f"{name} {importlib.metadata.version(name)}")
+        except importlib.metadata.PackageNotFoundError:
+            versions.append(f"{name} not installed")
+    report.add("libraries", INFO, ", ".join(versions))
+
+
+def _log_folder(report: CheckReport, config) -> None:
+    folder = Path(config.logging.log_dir).expanduser().absolute()
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        with tempfile.NamedTemporaryFile(dir=folder, prefix=".check-", delete=True) as probe:
+            probe.write(b"stwind-companion check\n")
+            probe.flush()
+        free_gb = shutil.disk_usage(folder).free / 1e9
+    except OSError as exc:
+        report.add("log folder", FAIL, f"{folder}: cannot write: {exc.strerror or exc}",
+                   f"create it for the service user (`sudo install -d -o stwind -g stwind {folder}`; the unit's "
+                   "LogsDirectory= makes /var/log/stwind-companion), or set logging.log_dir")
+        return
+    report.add("log folder", PASS, f"{folder} writable, {free_gb:.1f} GB free")
+
+
+def _split_fix(message: str) -> tuple[str, str | None]:
+    """The MAVLink layer's errors end in "fix: ..." (or "Fix: ..."): detail and fix apart."""
+    match = re.search(r"[;.]?\s*\b[Ff]ix:\s*", message)
+    if match is None:
+        return message, None
+    return message[:match.start()], message[match.end():]
+
+
+def _signing_key(report: CheckReport, config) -> bool:
+    path = config.mavlink.signing_key_file
+    if not path:
+        report.add("signing key", INFO, "none (mavlink.signing_key_file is empty): unsigned link")
+        return True
+    try:
+        load_signing_key(path)
+    except LinkError as exc:
+        text, fix = _split_fix(str(exc))
+        report.add("signing key", FAIL, text, (fix + "; " if fix else "") + f"the service user (stwind) must own "
+                   "it; it holds the 32-byte key, raw or as 64 hex digits")
+        return False
+    report.add("signing key", PASS, f"{path}: 32-byte key, readable by its owner only")
+    return True
+
+
+# --- the vehicle ---------------------------------------------------------------------------
+
+
+def _connect(report: CheckReport, config, url: str, clock: VehicleClock, traffic: _Traffic, timeout_s: float):
+    try:
+        vehicle = VehicleLink.open(config, url, clock=clock)
+    except LinkError as exc:
+        report.add("link", FAIL, str(exc), "check --connect (e.g. udpin:127.0.0.1:14550); a running "
+                   "stwind-companion service holds that port: `sudo systemctl stop stwind-companion` first")
+        return None
+    vehicle.message_hooks.append(traffic)
+    try:
+        vehicle.wait_heartbeat(timeout_s)
+    except (LinkError, EngageRefused) as exc:
+        report.add("heartbeat", FAIL, str(exc), "the autopilot must send MAVLink to this URL: on Navio2 "
+                   "`-A udp:127.0.0.1:14550` in /etc/default/arducopter; its SYSID_THISMAV = mavlink.target_system")
+        vehicle.close()
+        return None
+    s = vehicle.decoder.status
+    mav_type = mavutil.mavlink.enums["MAV_TYPE"].get(s.mav_type)
+    state = mavutil.mavlink.enums["MAV_STATE"].get(s.system_status)
+    report.add("heartbeat", PASS, f"sysid {vehicle.link.target_system} (mavlink.target_system): ArduPilot "
+               f"{mav_type.name if mav_type else s.mav_type}, {s.mode}, {'armed' if s.armed else 'disarmed'}, "
+               f"{state.name if state else s.system_status}")
+    return vehicle
+
+
+def _protocol(report: CheckReport, config, vehicle, t: _Traffic) -> None:
+    if t.mavlink1:
+        report.add("MAVLink version", FAIL, f"{t.mavlink1} of {t.total} autopilot messages are MAVLink 1",
+                   "set SERIALn_PROTOCOL = 2 (MAVLink 2) for the companion's port")
+    else:
+        report.add("MAVLink version", PASS, f"MAVLink 2 ({t.total} messages)")
+    signing = vehicle.link.conn.mav.signing
+    if config.mavlink.signing_key_file:
+        if signing.goodsig_count > 0:
+            report.add("signing", PASS, f"signed with our key: {signing.goodsig_count} good signatures, "
+                       f"{signing.badsig_count} bad")
+        else:
+            report.add("signing", FAIL, "a key is configured but no message carried a good signature",
+                       "give the autopilot the same key (SETUP_SIGNING, e.g. MAVProxy `signing setup KEY`)")
+    elif t.signed:
+        report.add("signing", FAIL, f"the autopilot signs its messages ({t.signed} of {t.total}) but "
+                   "mavlink.signing_key_file is empty: it drops unsigned commands",
+                   "put the key in a file owned by stwind, mode 600, and set mavlink.signing_key_file")
+    else:
+        report.add("signing", PASS, "unsigned on both sides (signing optional; mavlink.signing_key_file empty)")
+
+
+def _rates(report: CheckReport, config, vehicle, t: _Traffic, window_s: float) -> None:
+    rates = config.mavlink.streams
+    setup = vehicle.setup_streams(rates)
+    t.counting = True
+    start = vehicle.decoder.time_boot_s
+    wall_deadline = vehicle.now() + 3.0 * window_s + 2.0
+    elapsed = 0.0
+    while elapsed < window_s and vehicle.now() < wall_deadline:
+        vehicle.pump(POLL_S)
+        now = vehicle.decoder.time_boot_s
+        if start is None:
+            start = now
+        elif now is not None:
+            elapsed = now - start
+    t.counting = False
+    if elapsed <= 0.0:
+        report.add("message rates", FAIL, "no timestamped telemetry (time_boot_ms) arrived",
+                   "check the autopilot's stream set-up; SET_MESSAGE_INTERVAL results: "
+                   + ", ".join(f"{k} {v}" for k, v in setup.interval_result.items()))
+        return
+    optional = []
+    for key, (name, _, _, required) in STREAMS.items():
+        wanted = getattr(rates, key)
+        if wanted <= 0.0:
+            continue
+        count = t.counts.get(name, 0)
+        if name == "NAMED_VALUE_FLOAT":
+            count /= max(1, len(t.named_values))  # one message per simulator truth value
+        measured = count / elapsed
+        text = f"{measured:.1f} Hz of {wanted:g} Hz (SET_MESSAGE_INTERVAL {setup.interval_result.get(name, '-')})"
+        if not required:
+            optional.append(f"{name} {measured:.1f}/{wanted:g} Hz")
+        elif measured >= config.service.check_min_rate_fraction * wanted:
+            report.add(f"rate {name}", PASS, text)
+        else:
+            report.add(f"rate {name}", FAIL, text, _rate_fix(name))
+    report.add("other rates", INFO, f"over {elapsed:.1f} s: " + (", ".join(optional) or "none requested"))
+
+
+def _rate_fix(name: str) -> str:
+    if name == "LOCAL_POSITION_NED":
+        return ("ArduCopter sends it only once the EKF has a position (see EKF); else lower "
+                "mavlink.streams.*, use a faster link, or zero the SRn_*/MAVn_* stream-rate parameters")
+    return ("a slow link (57600 baud carries ~5.7 kB/s: use 921600) or stream-rate parameters SRn_* / MAVn_* "
+            "overriding the request (set them to 0); or lower mavlink.streams.*")
+
+
+def _flag_names(flags: int) -> str:
+    """EKF_STATUS_FLAGS bits by their pymavlink names (the enum's single-bit entries)."""
+    names = mavutil.mavlink.enums["EKF_STATUS_FLAGS"]
+    bits = [b for b in sorted(names) if b & (b - 1) == 0 and flags & b]
+    return "|".join(names[b].name.removeprefix("EKF_") for b in bits) or "none"
+
+
+def _ekf(report: CheckReport, config, vehicle, traffic: _Traffic) -> None:
+    ekf = traffic.ekf
+    required = config.supervisor.ekf_required_flags
+    if ekf is None:
+        report.add("EKF", FAIL, "no EKF_STATUS_REPORT received", "request it: mavlink.streams.ekf_status_report_hz > 0")
+        return
+    thresh = vehicle.try_read_param("FS_EKF_THRESH")
+    thresh = thresh if thresh is not None and thresh > 0 else FS_EKF_THRESH_DEFAULT
+    flags = int(ekf.flags)
+    problems = []
+    if flags & required != required:
+        problems.append(f"missing {_flag_names(required & ~flags)}")
+    if flags & EKF_BAD_FLAGS:
+        problems.append(f"bad {_flag_names(flags & EKF_BAD_FLAGS)}")
+    variances = {"velocity": ekf.velocity_variance, "horizontal position": ekf.pos_horiz_variance,
+                 "vertical position": ekf.pos_vert_variance, "compass": ekf.compass_variance}
+    high = [f"{k} {v:.2f}" for k, v in variances.items() if not v < thresh]
+    if high:
+        problems.append(f"variance {', '.join(high)} not below FS_EKF_THRESH {thresh:g}")
+    text = f"flags 0x{flags:x} ({_flag_names(flags)})"
+    if problems:
+        report.add("EKF", FAIL, f"{text}: {'; '.join(problems)}",
+                   "wait for a 3D GPS fix and 'EKF3 IMU0 is using GPS' (outdoors, ~1 min after boot), check the "
+                   "compass and vibration; then re-run check")
+    else:
+        report.add("EKF", PASS, f"{text}, variances below FS_EKF_THRESH {thresh:g}")
+
+
+def _guid_options(report: CheckReport, config, vehicle) -> None:
+    try:
+        value = vehicle.check_guid_options(set_if_missing=False)
+    except EngageRefused as exc:
+        if config.mavlink.set_guid_options:
+            report.add("GUID_OPTIONS", PASS, "bit 3 (8) missing; `run` sets it on connect (mavlink.set_guid_options)")
+        else:
+            report.add("GUID_OPTIONS", FAIL, *_split_fix(str(exc)))
+        return
+    except CommandFailed as exc:
+        report.add("GUID_OPTIONS", FAIL, f"not readable: {exc}", "Copter 4.1 or newer is needed (GUID_OPTIONS bit 3)")
+        return
+    report.add("GUID_OPTIONS", PASS, f"{value}: bit 3 (8) set, SET_ATTITUDE_TARGET.thrust is thrust")
+
+
+def _guid_timeout(report: CheckReport, config, vehicle) -> None:
+    value = vehicle.try_read_param("GUID_TIMEOUT")
+    resume = config.link.resume_s
+    if value is None:
+        report.add("GUID_TIMEOUT", FAIL, "not readable", "Copter 4.1 or newer is needed")
+    elif value > resume:
+        report.add("GUID_TIMEOUT", PASS, f"{value:g} s > link.resume_s {resume:g} s: after a short link loss the "
+                   "vehicle still flies the last target when the companion resumes")
+    else:
+        report.add("GUID_TIMEOUT", FAIL, f"{value:g} s <= link.resume_s {resume:g} s: the vehicle levels and drifts "
+                   "before the companion resumes", f"set GUID_TIMEOUT to 3 (ArduCopter's default) or lower "
+                   f"link.resume_s below {value:g} s")
+
+
+def _angle_max(report: CheckReport, config, vehicle) -> None:
+    angle = vehicle.read_angle_max_rad()
+    if angle is None:
+        report.add("ANGLE_MAX", FAIL, "neither ANGLE_MAX nor ATC_ANGLE_MAX is readable", "check the firmware")
+        return
+    mass, alarm = config.vehicle.mass_kg, config.alarm.alarm_force_n
+    capacity = land_capacity_n(mass, angle)
+    text = (f"{math.degrees(angle):.0f} deg: LAND holds {capacity:.1f} N (m g tan ANGLE_MAX, m {mass:g} kg); "
+            f"wind alarm at {alarm:g} N = {alarm / capacity * 100:.0f} % of it")
+    if alarm <= CAPACITY_MARGIN * capacity:
+        report.add("ANGLE_MAX", PASS, text)
+        return
+    needed = math.degrees(math.atan(alarm / (CAPACITY_MARGIN * mass * GRAVITY_M_S2)))
+    report.add("ANGLE_MAX", FAIL, text + f" (> {CAPACITY_MARGIN * 100:.0f} %): after the alarm, LAND may not hold "
+               "against that wind", f"raise ANGLE_MAX to {math.ceil(needed)} deg or more if the vehicle has the "
+               f"thrust (ANGLE_MAX {math.ceil(needed) * 100} cdeg; ATC_ANGLE_MAX on 4.7), or lower alarm.alarm_force_n "
+               f"to {CAPACITY_MARGIN * capacity:.1f} N")
+
+
+def report_json(report: CheckReport) -> str:
+    return json.dumps(report.as_dict(), indent=2)
+
+
+__all__ = ["CheckItem", "CheckReport", "run_check", "report_json"]
