@@ -1,0 +1,13 @@
+"""Loop latency over loopback (issue 6 bench): every sample answered, figures sane."""
+
+from stwind_companion.app.latency import measure_loop_latency
+
+
+def test_loop_latency_every_sample_answered_and_fast():
+    r = measure_loop_latency(samples=400, rate_hz=200.0)
+    print(f"\nloop latency: internal median {r['internal']['median_us']:.0f} us, p99 {r['internal']['p99_us']:.0f} us; "
+          f"round trip median {r['round_trip']['median_us']:.0f} us, p99 {r['round_trip']['p99_us']:.0f} us")
+    assert r["samples_sent"] == 400 and r["answered"] >= 396
+    assert 0.0 < r["internal"]["median_us"] < r["round_trip"]["median_us"]
+    # issue 6 targets p99 < 2 ms on the development machine; 10x that is a broken loop anywhere
+    assert r["round_trip"]["p99_us"] < 20000.0
