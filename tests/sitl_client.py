@@ -5,6 +5,7 @@ Everything here is bounded in wall time and reasons in SIM time (``time_boot_ms`
 
 from __future__ import annotations
 
+import collections
 import os
 import time
 
@@ -37,6 +38,7 @@ class Client:
         self.mav = self.conn.mav
         self.texts: list[str] = []
         self.last_time_boot_s = 0.0  # newest time_boot_ms seen: the sim clock as received
+        self.received: collections.Counter = collections.Counter()  # messages seen, by type
         self.heartbeat()
 
     def close(self) -> None:
@@ -54,6 +56,7 @@ class Client:
             msg = self.conn.recv_match(blocking=True, timeout=max(0.001, min(0.2, deadline - time.monotonic())))
             if msg is None:
                 continue
+            self.received[msg.get_type()] += 1
             if msg.get_type() == "STATUSTEXT":
                 self.texts.append(msg.text)
             self.last_time_boot_s = max(self.last_time_boot_s, getattr(msg, "time_boot_ms", 0) / 1000.0)

@@ -14,14 +14,15 @@ import pytest
 
 from sitl_client import Client, fast_config, mavlink
 from sitl.server import FakeAutopilot
+from stwind_companion import frames
 
 HEALTHY_GPS_FLAGS = 831  # 1|2|4|8|16|32|256|512 (autotest wait_ekf_happy)
 
 
 @pytest.fixture
 def vehicle():
-    """A vehicle booting on the ground (short timeline), free-running lock-step."""
-    fa = FakeAutopilot(fast_config(), ["udpin:127.0.0.1:0"], lockstep=True).start()
+    """A vehicle booting on the ground (short timeline), at 20x real time."""
+    fa = FakeAutopilot(fast_config(), ["udpin:127.0.0.1:0"], speedup=20.0).start()
     client = Client(fa.port)
     yield fa, client
     client.close()
@@ -271,10 +272,13 @@ def test_fuzz_random_bytes_and_nonsense_messages_never_stop_it():
         assert stats["bad_data"] > 100 and stats["received"] > 100
         # Still answering: restore the default heartbeat rate (a nonsense message may
         # have stopped it, as it would on ArduCopter), read a parameter, see a heartbeat.
+        c.mav.request_data_stream_send(1, 1, mavlink.MAV_DATA_STREAM_ALL, 0, 0)  # stop what the nonsense started
         drain_end = time.monotonic() + 1.0
         while time.monotonic() < drain_end and c.recv(timeout_s=0.05) is not None:
-            pass  # whatever the nonsense asked to be streamed
-        assert c.command(mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, 0, 0, timeout_s=10.0) == mavlink.MAV_RESULT_ACCEPTED
+            pass
+        # A flood can overflow the client's UDP buffer and lose an ACK: retry as a GCS would.
+        results = [c.command(mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, 0, 0, timeout_s=2.0) for _ in range(3)]
+        assert mavlink.MAV_RESULT_ACCEPTED in results
         assert c.recv("HEARTBEAT", 3.0) is not None
         c.mav.param_request_read_send(1, 1, b"GUID_TIMEOUT", -1)
         assert c.recv("PARAM_VALUE", 2.0, lambda m: m.param_id == "GUID_TIMEOUT") is not None
@@ -332,4 +336,30 @@ def test_ekf_unhealthy_spell_triggers_failsafe_land_and_gps_glitch_flag():
         hb = c.wait_heartbeat(lambda m: m.custom_mode == 9)
         assert hb is not None and hb.system_status == mavlink.MAV_STATE_CRITICAL
         assert 1.0 <= fa.firmware.time_boot_s - t0 < 3.0
+        c.close()
+
+
+def test_every_supported_message_can_be_requested_and_attitude_target_echoes():
+    with FakeAutopilot(fast_config(), ["udpin:127.0.0.1:0"], speedup=10.0, airborne=True) as fa:
+        c = Client(fa.port)
+        c.position(type("Ref", (), {"position_ned": (1.0, 0.0, -2.0), "velocity_ned": (0.0, 0.0, 0.0), "acceleration_ned": (0.0, 0.0, 0.0), "yaw": 0.0})())
+        assert fa.wait_sim_time(fa.firmware.time_boot_s + 0.5)
+        for msg_id in sorted(fa.telemetry.builders):
+            name = mavlink.mavlink_map[msg_id].msgname
+            before = c.received[name]
+            assert c.command(mavlink.MAV_CMD_REQUEST_MESSAGE, msg_id) == mavlink.MAV_RESULT_ACCEPTED, name
+            assert c.received[name] > before or c.recv(name, 2.0) is not None, name  # it precedes the ACK
+        assert c.set_rate(mavlink.MAVLINK_MSG_ID_POSITION_TARGET_LOCAL_NED, 10) == mavlink.MAV_RESULT_ACCEPTED
+        target = c.recv("POSITION_TARGET_LOCAL_NED", 2.0)
+        assert target.x == pytest.approx(1.0, abs=0.3) and target.coordinate_frame == mavlink.MAV_FRAME_LOCAL_NED
+        assert c.set_rate(mavlink.MAVLINK_MSG_ID_ATTITUDE_TARGET, 20) == mavlink.MAV_RESULT_ACCEPTED
+        q = frames.quaternion_from_euler(0.0, math.radians(-5.0), 0.2)
+        t0 = fa.firmware.time_boot_s
+        while fa.firmware.time_boot_s < t0 + 0.5:
+            c.attitude(q, 0.5)
+            time.sleep(0.005)
+        echo = c.recv("ATTITUDE_TARGET", 2.0, lambda m: abs(m.q[2] - q[2]) < 1e-6)
+        assert echo is not None and echo.q == pytest.approx(list(q), abs=1e-6)
+        assert echo.thrust == pytest.approx(fa.plant.hover_throttle, abs=0.1)  # throttle_in of the altitude hold
+        assert c.recv("COMMAND_ACK", 0.2) is None  # SET_* messages get no ACK
         c.close()

@@ -136,7 +136,6 @@ class Firmware:
         self._v_prev: Vec3 | None = None
         self._yaw_hold = 0.0
         self._pos_active = False
-        self._position_ctl_in_use = False
         self._angle: _AngleState | None = None
         self._pos: _PositionState | None = None
         self._guided_kind = "hold"
@@ -146,7 +145,7 @@ class Firmware:
         self.home_ned: Vec3 | None = None
         self.rejected_targets = 0
         state = self.estimate()
-        self.target = ShapedTarget(state.position_ned, pos_p=config.controller.pid.pos_z_p)
+        self._target_on(state)
         self._yaw_hold = state.yaw
         self.flown = FlownTarget(frames.quaternion_from_euler(0.0, 0.0, state.yaw), (0.0, 0.0, 0.0), 0.0, 0.0)
         if airborne:
@@ -220,7 +219,7 @@ class Firmware:
         return mavlink.MAV_LANDED_STATE_IN_AIR
 
     @property
-    def position_target(self) -> Reference | None:
+    def position_controller_target(self) -> Reference | None:
         """The built-in position controller's target while it flies (POSITION_TARGET_LOCAL_NED)."""
         return self.target.reference(self._yaw_hold) if self._pos_active else None
 
@@ -327,8 +326,8 @@ class Firmware:
         if self.mode == Mode.GUIDED_NOGPS:
             # Accepted, but GUIDED_NOGPS only runs the angle controller (reference 4).
             return mavlink.MAV_RESULT_ACCEPTED
-        x, y, z = state.position_ned
-        self.target = ShapedTarget((x, y, z), pos_p=SHAPING_POS_P)
+        x, y, _ = state.position_ned
+        self._target_on(state)
         self._pos = _PositionState("takeoff", (x, y, goal_z), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), 0.0, self.time_boot_s)
         self._guided_kind = "takeoff"
         self._take_off()
@@ -363,7 +362,7 @@ class Firmware:
             self._reject_target(decoded.reason)
             return
         if self._guided_kind in ("angle", "takeoff") or self._pos is None:
-            self.target = ShapedTarget(state.position_ned, state.velocity_ned, pos_p=SHAPING_POS_P)
+            self._target_on(state, moving=True)
         if decoded.yaw is not None:
             self._yaw_hold = decoded.yaw
         zero = (0.0, 0.0, 0.0)
@@ -413,7 +412,7 @@ class Firmware:
         if self.armed and not self.land_complete and self._spool < 1.0:
             # Spooling up (ARMING_DELAY, MOT_SPOOL_TIME): the targets wait on the vehicle.
             self.pid.reset()
-            self.target = ShapedTarget(state.position_ned, pos_p=SHAPING_POS_P)
+            self._target_on(state)
         if not self.armed:
             throttle_in = 0.0
         cos_actual = math.cos(state.roll) * math.cos(state.pitch)
@@ -470,7 +469,7 @@ class Firmware:
 
     def _ground_idle(self, state: VehicleState) -> None:
         """``make_safe_ground_handling``: motors at idle, targets follow the vehicle."""
-        self.target = ShapedTarget(state.position_ned, pos_p=SHAPING_POS_P)
+        self._target_on(state)
         self.pid.reset()
         if not self.armed:
             self._yaw_hold = state.yaw
@@ -495,6 +494,16 @@ class Firmware:
         cmd = self.pid.update(state, ref, dt)
         q = frames.quaternion_from_euler(cmd.roll, cmd.pitch, cmd.yaw)
         return q, (0.0, 0.0, 0.0), self._vertical_throttle(cmd.thrust_n, state), cmd.tilt, True
+
+    def _target_on(self, state: VehicleState, moving: bool = False) -> None:
+        """Restart the shaped target at the vehicle (with its velocity if ``moving``)."""
+        velocity = state.velocity_ned if moving else (0.0, 0.0, 0.0)
+        self.target = ShapedTarget(state.position_ned, velocity, pos_p=SHAPING_POS_P)
+
+    def _move_toward(self, goal: Vec3, dt: float) -> None:
+        """One shaped step toward ``goal`` with the WPNAV_* speed and acceleration limits."""
+        p = self.params
+        self.target.move_toward(goal, p.wpnav_speed_m_s, p.wpnav_accel_m_s2, p.wpnav_speed_up_m_s, p.wpnav_speed_dn_m_s, p.wpnav_accel_z_m_s2, dt)
 
     def _reset_altitude_target(self) -> None:
         state = self.estimate()
@@ -543,12 +552,12 @@ class Firmware:
         kind = self._guided_kind
         timed_out = pos is not None and self.time_boot_s - pos.update_time_s > p.guid_timeout_s
         if kind == "takeoff":
-            self.target.move_toward(pos.goal_ned, p.wpnav_speed_m_s, p.wpnav_accel_m_s2, p.wpnav_speed_up_m_s, p.wpnav_speed_dn_m_s, p.wpnav_accel_z_m_s2, dt)
+            self._move_toward(pos.goal_ned, dt)
             if abs(state.position_ned[2] - pos.goal_ned[2]) < ARRIVED_M and abs(self.target.position[2] - pos.goal_ned[2]) < 0.01:
                 self._pos = _PositionState("pos", pos.goal_ned, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), 0.0, self.time_boot_s)
                 self._guided_kind = "pos"
         elif kind == "pos":
-            self.target.move_toward(pos.goal_ned, p.wpnav_speed_m_s, p.wpnav_accel_m_s2, p.wpnav_speed_up_m_s, p.wpnav_speed_dn_m_s, p.wpnav_accel_z_m_s2, dt)
+            self._move_toward(pos.goal_ned, dt)
         elif kind == "posvelaccel":
             if timed_out:
                 pos.velocity_ned = pos.acceleration_ned = (0.0, 0.0, 0.0)
@@ -582,13 +591,13 @@ class Firmware:
         rtl_z = min(home[2] - p.rtl_alt_m, self.target.position[2])
         if self._rtl_phase == "climb":
             goal = (self.target.position[0], self.target.position[1], rtl_z)
-            self.target.move_toward(goal, p.wpnav_speed_m_s, p.wpnav_accel_m_s2, p.wpnav_speed_up_m_s, p.wpnav_speed_dn_m_s, p.wpnav_accel_z_m_s2, dt)
+            self._move_toward(goal, dt)
             if abs(self.target.position[2] - rtl_z) < 0.01 and abs(state.position_ned[2] - rtl_z) < 5 * ARRIVED_M:
                 self._rtl_phase = "return"
                 self._rtl_z = rtl_z
         if self._rtl_phase == "return":
             goal = (home[0], home[1], self._rtl_z)
-            self.target.move_toward(goal, p.wpnav_speed_m_s, p.wpnav_accel_m_s2, p.wpnav_speed_up_m_s, p.wpnav_speed_dn_m_s, p.wpnav_accel_z_m_s2, dt)
+            self._move_toward(goal, dt)
             if math.dist(self.target.position, goal) < 0.01 and math.dist(state.position_ned[:2], goal[:2]) < 5 * ARRIVED_M:
                 self._rtl_phase = "land"
                 self._land_xy_hold = True
@@ -627,10 +636,10 @@ class Firmware:
             self._guided_kind = "angle"
             self._reset_altitude_target()
         elif mode in (Mode.LOITER, Mode.BRAKE, Mode.LAND):
-            self.target = ShapedTarget(state.position_ned, state.velocity_ned, pos_p=SHAPING_POS_P)
+            self._target_on(state, moving=True)
         elif mode == Mode.RTL:
             self._rtl_phase = "climb"
-            self.target = ShapedTarget(state.position_ned, state.velocity_ned, pos_p=SHAPING_POS_P)
+            self._target_on(state, moving=True)
         else:
             self._reset_altitude_target()
 
@@ -639,7 +648,7 @@ class Firmware:
         self._guided_kind = "hold"
         self._pos = None
         self._angle = None
-        self.target = ShapedTarget(state.position_ned, state.velocity_ned, pos_p=SHAPING_POS_P)
+        self._target_on(state, moving=True)
 
     # --- land detector, auto-disarm, failsafe --------------------------------------------
 

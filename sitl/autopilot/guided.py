@@ -75,7 +75,8 @@ def decode_attitude_target(
     quaternion = None
     if not type_mask & ATTITUDE_IGNORE:
         quaternion = tuple(float(c) for c in q)
-        if not all(math.isfinite(c) for c in quaternion) or abs(frames.quaternion_norm(quaternion) - 1.0) > QUATERNION_TOLERANCE:
+        # Quaternion::is_unit_length(): |length_squared - 1| < 1e-3.
+        if not all(math.isfinite(c) for c in quaternion) or abs(frames.quaternion_norm(quaternion) ** 2 - 1.0) >= QUATERNION_TOLERANCE:
             return Rejected("quaternion is not unit length")
     elif rates is None:
         return Rejected("attitude and rates both ignored")

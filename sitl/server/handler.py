@@ -28,6 +28,7 @@ import math
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
+from sitl.autopilot.firmware import FORCE_ARM_MAGIC
 from sitl.server.telemetry import MAX_STREAM_RATE_HZ, STREAM_GROUPS
 
 logger = logging.getLogger(__name__)
@@ -125,7 +126,7 @@ class MessageHandler:
 
     def _cmd_arm(self, link, msg, p) -> int:
         if p[0] == 1.0:
-            return self.fw.arm(force=p[1] in (2989.0, 21196.0))
+            return self.fw.arm(force=p[1] in FORCE_ARM_MAGIC)
         if p[0] == 0.0:
             return self.fw.disarm(p[1])
         return mavlink.MAV_RESULT_UNSUPPORTED

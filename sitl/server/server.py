@@ -293,6 +293,10 @@ class FakeAutopilot:
                 if due - now > MAX_LAG_S:
                     wall0, sim0 = time.perf_counter(), now
             fw.step()
+            if not math.isfinite(self.speedup) and not (self.lockstep and self.handler.setpoints > timed_out_at):
+                # Free-running: let other threads (an in-process client) in between periods,
+                # or this loop starves them on the GIL (seconds for a connect).
+                time.sleep(0)
             position_sent = self._after_step()
             if self.on_step is not None:
                 self.on_step(self)

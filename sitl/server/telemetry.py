@@ -249,7 +249,7 @@ class Telemetry:
         return self.enc.attitude_target_encode(self._ms, 0, list(f.quaternion), *f.body_rates, f.throttle_in)
 
     def position_target_local_ned(self):
-        ref = self.fw.position_target
+        ref = self.fw.position_controller_target
         if ref is None:
             return None
         return self.enc.position_target_local_ned_encode(
