@@ -342,7 +342,7 @@ supervisor:                         # state machine (issue 6)
 mission:                            # what the companion flies once engaged (trajectory.py)
   # hover | line | circle | figure8, or the path of a mission YAML file (any of these,
   # or "type: waypoints" with a list "points_ned"). Positions are relative to where the
-  # mission starts: the take-off point at altitude_m (auto), or the vehicle (on_guided).
+  # mission starts: where the take-off ended, at altitude_m (auto), or the vehicle (on_guided).
   name: circle
   altitude_m: 2.0                   # m above the take-off point (auto engage)
   hover:

@@ -21,7 +21,7 @@ from stwind_companion.app.demo import EXPECTED_STATES, MissionWind, run_demo, st
 from stwind_companion.app.runner import Flight
 from stwind_companion.config import load_config
 from stwind_companion.frames import euler_from_quaternion, quaternion_norm
-from stwind_companion.mavlink import EngageRefused
+from stwind_companion.mavlink import EngageRefused, LinkError
 from stwind_companion.mavlink.link import mavutil
 from stwind_companion.trajectory import Circle
 
@@ -339,3 +339,19 @@ def test_bad_telemetry_never_commands_outside_limits(tmp_path):
            for t, x, y in truth if 3.0 < t < 20.0]
     print(f"\nbad telemetry: rejected {dict(rejected)}; true track max {max(off):.3f} m off the circle after t = 3 s")
     assert max(off) < 0.25 and run.outcome.ok
+
+
+def test_signed_link_flies_and_a_keyless_companion_is_told_why(tmp_path):
+    key = bytes(range(100, 132))
+    key_file = tmp_path / "signing.key"
+    key_file.write_text(key.hex())
+    key_file.chmod(0o600)
+    cfg = test_config(autopilot={"signing_key_hex": key.hex()}, mission={"hover": {"duration_s": 5.0}},
+                      mavlink={"signing_key_file": str(key_file)})
+    run = Run(tmp_path / "signed", cfg, mission="hover")
+    assert run.outcome.ok and run.flight.vehicle.setpoints_sent > 200
+    # MAVLink 2 incompat_flags bit 0 (MAVLINK_IFLAG_SIGNED), both directions
+    assert all(m.get_msgbuf()[2] & 1 for _, m in run.tlog())
+    unsigned = test_config(autopilot={"signing_key_hex": key.hex()})
+    with pytest.raises(LinkError, match="signs its MAVLink 2 messages.*set mavlink.signing_key_file"):
+        Run(tmp_path / "unsigned", unsigned, connect_only=True)

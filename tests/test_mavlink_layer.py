@@ -244,11 +244,15 @@ def test_encoder_limits_every_command(config):
     assert enc.unscaled_thrust_n(sp2) == pytest.approx(10.0 / 1.1)
 
 
-def test_signed_link_rejects_unsigned_and_accepts_signed(config):
+def test_signed_link_rejects_unsigned_and_accepts_signed(tmp_path):
     key = bytes(range(1, 33))
+    key_file = tmp_path / "key"
+    key_file.write_bytes(key)
+    key_file.chmod(0o600)
+    config = load_config(overrides={**FAST, "mavlink": {**FAST["mavlink"], "signing_key_file": str(key_file)}})
     port = free_udp_port()
     vehicle = VehicleLink.open(config, f"udpin:127.0.0.1:{port}")
-    vehicle.link.conn.setup_signing(key, sign_outgoing=True)
+    assert vehicle.link.signed
     unsigned = Peer(port)
     unsigned.start()
     try:

@@ -13,8 +13,8 @@ section (``hover``, ``line``, ``circle``, ``figure8``), or from a YAML file:
     hold_s: 5.0
 
 Other types take the keys of their config section (any subset; the rest from config).
-Positions are relative to where the mission starts: the take-off point at
-``altitude_m`` (auto engage) or the vehicle itself (on_guided). The yaw is held at its
+Positions are relative to where the mission starts: where the take-off ended, at
+``altitude_m`` above the take-off ground (auto engage), or the vehicle itself (on_guided). The yaw is held at its
 value when the companion engages (SPEC 4.4).
 """
 

@@ -471,8 +471,10 @@ class Supervisor:
         target = self.mission.altitude_m
         h = self._altitude(sample.state)
         if h >= self.sup.takeoff_reached_fraction * target:
-            gx, gy, gz = self._ground if self._ground is not None else (*sample.state.position_ned[:2], 0.0)
-            self._engage(sample, (gx, gy, gz - target), f"take-off reached {h:.2f} m")
+            # From where the take-off ended (it drifts in wind), at the mission altitude.
+            x, y, _ = sample.state.position_ned
+            gz = self._ground[2] if self._ground is not None else 0.0
+            self._engage(sample, (x, y, gz - target), f"take-off reached {h:.2f} m")
         elif sample.state.time_s - (self._takeoff_t0 or sample.state.time_s) > self.sup.takeoff_timeout_s:
             self._begin_landing(f"take-off reached only {h:.2f} m of {target:g} m in {self.sup.takeoff_timeout_s:g} s")
 

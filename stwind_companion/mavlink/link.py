@@ -183,6 +183,7 @@ class MavlinkLink:
         self.clock = clock or VehicleClock()
         self.heartbeat_period_s = 1.0 / heartbeat_rate_hz
         self.counters = {"received": 0, "sent": 0, "bad_data": 0, "other_system": 0}
+        self.peer_signs = False  # the autopilot's newest message carried a signature
         self.other_systems: set[int] = set()
         self._next_heartbeat = 0.0
         self._tlog = TlogWriter(tlog_path) if tlog_path else None
@@ -263,6 +264,8 @@ class MavlinkLink:
                     self.other_systems.add(msg.get_srcSystem())
                     continue
                 self.counters["received"] += 1
+                buf = msg.get_msgbuf()  # MAVLink 2 incompat_flags bit 0: signed (verified or not)
+                self.peer_signs = bool(buf[0] == 0xFD and buf[2] & 1)
                 if self._tlog:
                     self._tlog.write(msg)
                 if self.counters["received"] == 1:

@@ -164,6 +164,9 @@ class VehicleLink:
                                 f"within {timeout_s:g} s{hint}")
             self.pump(0.1)
         status = self.decoder.status
+        if self.link.peer_signs and not self.link.signed:
+            raise LinkError("the autopilot signs its MAVLink 2 messages, so it drops unsigned commands: "
+                            "set mavlink.signing_key_file to the key it was given (SETUP_SIGNING)")
         if status.autopilot != MAV_AUTOPILOT_ARDUPILOTMEGA:
             raise EngageRefused(f"the vehicle's autopilot type is {status.autopilot}, not ArduPilot (3): "
                                 "its mode numbers and SET_ATTITUDE_TARGET handling are unknown")
