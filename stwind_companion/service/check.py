@@ -248,9 +248,19 @@ def _connect(report: CheckReport, config, url: str, clock: VehicleClock, traffic
     vehicle.message_hooks.append(traffic)
     try:
         vehicle.wait_heartbeat(timeout_s)
+        failure = None
     except (LinkError, EngageRefused) as exc:
-        report.add("heartbeat", FAIL, str(exc), "the autopilot must send MAVLink to this URL: on Navio2 "
+        failure = exc
+    signs_unanswered = traffic.signed > 0 and not config.mavlink.signing_key_file
+    if signs_unanswered:
+        report.add("signing", FAIL, f"the autopilot signs its messages ({traffic.signed} of {traffic.total}) but "
+                   "mavlink.signing_key_file is empty: it drops unsigned commands",
+                   "put the key it was given (SETUP_SIGNING) in a file owned by stwind, mode 600, and set "
+                   "mavlink.signing_key_file")
+    elif failure is not None:
+        report.add("heartbeat", FAIL, str(failure), "the autopilot must send MAVLink to this URL: on Navio2 "
                    "`-A udp:127.0.0.1:14550` in /etc/default/arducopter; its SYSID_THISMAV = mavlink.target_system")
+    if signs_unanswered or failure is not None:
         vehicle.close()
         return None
     s = vehicle.decoder.status
@@ -276,11 +286,7 @@ def _protocol(report: CheckReport, config, vehicle, t: _Traffic) -> None:
         else:
             report.add("signing", FAIL, "a key is configured but no message carried a good signature",
                        "give the autopilot the same key (SETUP_SIGNING, e.g. MAVProxy `signing setup KEY`)")
-    elif t.signed:
-        report.add("signing", FAIL, f"the autopilot signs its messages ({t.signed} of {t.total}) but "
-                   "mavlink.signing_key_file is empty: it drops unsigned commands",
-                   "put the key in a file owned by stwind, mode 600, and set mavlink.signing_key_file")
-    else:
+    else:  # an autopilot that signs was refused in _connect
         report.add("signing", PASS, "unsigned on both sides (signing optional; mavlink.signing_key_file empty)")
 
 

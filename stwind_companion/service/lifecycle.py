@@ -16,7 +16,8 @@ not fly anything itself.
   way stays LAND. LAND goes through :meth:`Supervisor.request_landing`, which keeps the
   vehicle holding its position until the autopilot accepts; BRAKE / LOITER are one
   mode request while the supervisor keeps flying until the heartbeat shows the new
-  mode (it then yields). With the pilot in control (YIELDED) or nothing flying, the
+  mode (it then yields); refused (they need a position estimate), LAND is requested
+  instead. With the pilot in control (YIELDED) or nothing flying, the
   companion just exits: it never changes a mode the pilot chose. A signal while still
   connecting (nothing commanded yet) ends the run at once.
 - Safe restart: at start, a vehicle already armed, flying (HEARTBEAT system_status
@@ -37,7 +38,7 @@ from contextlib import contextmanager
 from dataclasses import dataclass
 
 from stwind_companion.app.supervisor import FlightState
-from stwind_companion.mavlink import MODE_LAND, TxStatus, mode_name
+from stwind_companion.mavlink import MODE_LAND, Transaction, TxStatus, mode_name
 from stwind_companion.service.notify import Notifier
 
 log = logging.getLogger(__name__)
@@ -70,6 +71,8 @@ class StopRequest:
     mode: int | None          # None: the companion was not in control, nothing to request
     beats_at: int = 0
     deadline: float = 0.0     # VehicleClock time
+    tx: Transaction | None = None  # our own mode request (None: the supervisor's LAND)
+    fell_back: bool = False   # the exit mode was refused and LAND requested instead
     confirmed: bool = False
     finished: bool = False
 
@@ -91,7 +94,8 @@ class ServiceRun:
     # --- public ------------------------------------------------------------------------
 
     def fly(self, on_status=None) -> int:
-        """Connect, notify READY, apply the restart policy, supervise; the exit status."""
+        """Connect (unless the flight already is), notify READY, apply the restart policy,
+        supervise; the exit status."""
         with self._signal_handlers():
             try:
                 return self._fly(on_status)
@@ -119,7 +123,7 @@ class ServiceRun:
         try:
             if self._signal is not None:
                 raise StopRequested(self._signal)
-            info = flight.connect()
+            info = flight.info if flight.supervisor is not None else flight.connect()
         finally:
             self._connecting = False
         flight.supervisor.state_callbacks.append(self._on_state)
@@ -174,19 +178,32 @@ class ServiceRun:
             return
         landing = sup.state is FlightState.LANDING
         name = "LAND" if landing else self.settings.exit_mode
-        mode = SERVICE_MODES[name]
-        self.stop = StopRequest(reason, mode, vehicle.decoder.heartbeat_count,
-                                vehicle.now() + self.settings.exit_confirm_timeout_s)
+        self.stop = StopRequest(reason, SERVICE_MODES[name])
         text = f"STW stopping ({reason}): {'landing continues' if landing else name + ' requested'}"
         log.warning("%s", text)
         self._stopping(text)
         if landing:
-            return  # the supervisor's own LAND request is under way (retried, escalated)
-        if mode == MODE_LAND and sup.state is not FlightState.ENGAGING:
-            sup.request_landing(f"service stopping ({reason})")
+            # The supervisor's own LAND request is under way (retried, escalated).
+            self._arm_deadline()
         else:
             vehicle.send_statustext("WARNING", text)
-            vehicle.set_mode(mode)
+            self._request(name)
+
+    def _arm_deadline(self) -> None:
+        vehicle = self.flight.vehicle
+        self.stop.beats_at = vehicle.decoder.heartbeat_count
+        self.stop.deadline = vehicle.now() + self.settings.exit_confirm_timeout_s
+
+    def _request(self, name: str) -> None:
+        """Ask for the mode: LAND through the supervisor (it holds position until accepted)."""
+        sup = self.flight.supervisor
+        self.stop.mode = SERVICE_MODES[name]
+        self._arm_deadline()
+        if name == "LAND" and sup.state in (FlightState.TAKEOFF, FlightState.TRACKING, FlightState.LINK_LOST):
+            self.stop.tx = None
+            sup.request_landing(f"service stopping ({self.stop.reason})")
+        else:
+            self.stop.tx = self.flight.vehicle.set_mode(self.stop.mode)
 
     def _update_stop(self) -> None:
         stop = self.stop
@@ -200,6 +217,14 @@ class ServiceRun:
         elif status is not None and not status.armed:
             stop.confirmed = stop.finished = True
             log.info("vehicle disarmed while stopping: exiting")
+        elif stop.tx is not None and stop.tx.status is TxStatus.FAILED and stop.mode != MODE_LAND:
+            # BRAKE and LOITER need a position estimate; LAND does not: never leave the
+            # vehicle in GUIDED without setpoints because the preferred mode was refused.
+            text = f"STW {mode_name(stop.mode)} refused ({stop.tx.error}): LAND instead"
+            log.error("%s", text)
+            vehicle.send_statustext("WARNING", text)
+            stop.fell_back = True
+            self._request("LAND")
         elif vehicle.now() >= stop.deadline:
             stop.finished = True
             shown = status.mode if status is not None else "no heartbeat"

@@ -1,0 +1,157 @@
+"""``stwind-companion check`` against the fake ArduCopter: passes when set up, and each
+failure names the problem and its fix (issue 4)."""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import subprocess
+import sys
+import threading
+
+import pytest
+import yaml
+
+from sitl.server import FakeAutopilot, free_port
+from stwind_companion.cli import main
+from stwind_companion.config import load_config
+from stwind_companion.service.check import FAIL, INFO, PASS, run_check
+
+QUICK_BOOT = {"ready_s": 0.2, "ekf_attitude_s": 0.4, "gps_detected_s": 0.6, "ekf_origin_s": 0.8, "arm_ready_s": 1.0,
+              "ekf_position_s": 1.5}
+"""ArduCopter's boot order, shortened: the EKF uses GPS at 1.5 s of sim time."""
+SPEEDUP = 10.0
+KEY_HEX = "5a" * 32
+
+
+def write_yaml(path, data) -> str:
+    path.write_text(yaml.safe_dump(data))
+    return str(path)
+
+
+def test_check_passes_against_stwind_sitl(tmp_path):
+    """The real thing: ``stwind-sitl`` and ``stwind-companion check`` as processes."""
+    sitl_cfg = write_yaml(tmp_path / "sitl.yaml", {"autopilot": {"guid_options": 8, "boot": QUICK_BOOT}})
+    companion_cfg = write_yaml(tmp_path / "companion.yaml", {"logging": {"log_dir": str(tmp_path / "logs")}})
+    sitl = subprocess.Popen([sys.executable, "-m", "sitl.cli", "--connect", "udpin:127.0.0.1:0", "--speedup", str(SPEEDUP),
+                             "--config", sitl_cfg], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        port = int(re.search(r"port (\d+)", sitl.stdout.readline()).group(1))
+        booted = threading.Event()
+
+        def watch_log():  # the fake firmware logs its STATUSTEXTs
+            for line in sitl.stderr:
+                if "EKF3 IMU0 is using GPS" in line:
+                    booted.set()
+
+        threading.Thread(target=watch_log, daemon=True).start()
+        assert booted.wait(20.0)
+        done = subprocess.run([sys.executable, "-m", "stwind_companion.cli", "-q", "check", "--connect",
+                               f"udpout:127.0.0.1:{port}", "--config", companion_cfg, "--time-scale", str(SPEEDUP),
+                               "--json"], capture_output=True, text=True, timeout=60)
+    finally:
+        sitl.terminate()
+        sitl.wait(10)
+    assert done.returncode == 0, done.stdout + done.stderr
+    report = json.loads(done.stdout)
+    status = {i["name"]: i["status"] for i in report["items"]}
+    assert report["ok"] and set(status.values()) <= {PASS, INFO}
+    for name in ("interpreter", "config", "log folder", "heartbeat", "MAVLink version", "signing", "rate ATTITUDE",
+                 "rate LOCAL_POSITION_NED", "rate EKF_STATUS_REPORT", "EKF", "GUID_OPTIONS", "GUID_TIMEOUT", "ANGLE_MAX"):
+        assert status[name] == PASS, name
+    detail = {i["name"]: i["detail"] for i in report["items"]}
+    measured = float(detail["rate LOCAL_POSITION_NED"].split(" Hz")[0])
+    assert 0.8 * 50.0 <= measured <= 1.2 * 50.0  # measured in vehicle time at 10x speed-up
+    assert "pymavlink 2." in detail["libraries"]
+    assert detail["ANGLE_MAX"].startswith("45 deg: LAND holds 10.3 N")
+    assert sitl.returncode == 0
+
+
+def fake(autopilot: dict):
+    config = load_config(overrides={"autopilot": {"boot": QUICK_BOOT, "guid_options": 8, **autopilot}})
+    fa = FakeAutopilot(config, ["udpin:127.0.0.1:0"], speedup=SPEEDUP).start()
+    assert fa.wait_sim_time(QUICK_BOOT["ekf_position_s"] + 0.2, timeout_s=10.0)
+    return fa
+
+
+def check(tmp_path, companion: dict, url: str):
+    companion = {"logging": {"log_dir": str(tmp_path / "logs")}, **companion}
+    return run_check(write_yaml(tmp_path / "companion.yaml", companion), url, time_scale=SPEEDUP,
+                     heartbeat_timeout_s=3.0, rate_window_s=1.0)
+
+
+def key_file(tmp_path, mode: int, key_hex: str = KEY_HEX) -> str:
+    path = tmp_path / "signing.key"
+    path.write_text(key_hex + "\n")
+    os.chmod(path, mode)
+    return str(path)
+
+
+# (autopilot overrides, companion overrides or a function of tmp_path, {failing item: (detail text, fix text)})
+CASES = {
+    "GUID_OPTIONS missing bit 3": ({"guid_options": 0}, {}, {
+        "GUID_OPTIONS": ("GUID_OPTIONS is 0: without bit 3 (value 8) ArduCopter reads SET_ATTITUDE_TARGET.thrust as a "
+                         "climb rate", "set GUID_OPTIONS to 8 on the autopilot")}),
+    "wrong sysid": ({"sysid": 2}, {}, {
+        "heartbeat": ("no HEARTBEAT from sysid 1", "SYSID_THISMAV = mavlink.target_system")}),
+    "unhealthy EKF": ({"faults": {"ekf_unhealthy_start_s": 0.0, "ekf_unhealthy_duration_s": 1000.0}}, {}, {
+        "EKF": ("missing VELOCITY_HORIZ|POS_HORIZ_REL|POS_HORIZ_ABS|PRED_POS_HORIZ_REL|PRED_POS_HORIZ_ABS; variance "
+                "velocity 1.50, horizontal position 1.50 not below FS_EKF_THRESH 0.8", "wait for a 3D GPS fix"),
+        "rate LOCAL_POSITION_NED": ("0.0 Hz of 50 Hz", "only once the EKF has a position")}),
+    "world-readable key": ({"signing_key_hex": KEY_HEX}, lambda p: {"mavlink": {"signing_key_file": key_file(p, 0o644)}}, {
+        "signing key": ("readable by other users (mode 644)", "chmod 600")}),
+    "key of another vehicle": ({"signing_key_hex": KEY_HEX},
+                               lambda p: {"mavlink": {"signing_key_file": key_file(p, 0o600, "a5" * 32)}}, {
+        "heartbeat": ("no HEARTBEAT from sysid 1", "SYSID_THISMAV")}),
+    "autopilot signs, companion does not": ({"signing_key_hex": KEY_HEX}, {}, {
+        "signing": ("the autopilot signs its messages", "set mavlink.signing_key_file")}),
+    "ANGLE_MAX 30 deg": ({"angle_max_deg": 30.0}, {}, {
+        "ANGLE_MAX": ("30 deg: LAND holds 5.9 N", "raise ANGLE_MAX to 41 deg")}),
+    "GUID_TIMEOUT below link.resume_s": ({"guid_timeout_s": 1.0}, {}, {
+        "GUID_TIMEOUT": ("1 s <= link.resume_s 2 s", "set GUID_TIMEOUT to 3")}),
+}
+
+
+@pytest.mark.parametrize("case", list(CASES))
+def test_check_fails_with_the_right_message(tmp_path, case):
+    autopilot, companion, expected = CASES[case]
+    fa = fake(autopilot)
+    try:
+        report = check(tmp_path, companion(tmp_path) if callable(companion) else companion, f"udpout:127.0.0.1:{fa.port}")
+    finally:
+        fa.stop()
+    assert not report.ok
+    assert {i.name for i in report.failures} == set(expected), report.text()
+    for name, (detail, fix) in expected.items():
+        item = report.item(name)
+        assert detail in item.detail and fix in item.fix, item
+
+
+def test_check_fails_without_heartbeat_and_says_how_to_fix_it(tmp_path, capsys):
+    url = f"udpout:127.0.0.1:{free_port()}"  # nobody there
+    cfg = write_yaml(tmp_path / "c.yaml", {"logging": {"log_dir": str(tmp_path / "logs")}})
+    assert main(["-q", "check", "--connect", url, "--config", cfg, "--timeout", "3", "--time-scale", "10"]) == 1
+    out = capsys.readouterr().out
+    assert re.search(r"FAIL\s+heartbeat\s+no HEARTBEAT from sysid 1 on udpout:127\.0\.0\.1:\d+ within 3 s", out)
+    assert "fix: the autopilot must send MAVLink to this URL: on Navio2 `-A udp:127.0.0.1:14550`" in out
+    assert out.rstrip().endswith("failed: NOT ready to fly")
+    assert main(["check", "--timeout", "-1"]) == 2  # bad arguments: a one-line error
+
+
+def test_check_passes_on_a_signed_link_and_reports_host_problems_without_a_vehicle(tmp_path):
+    fa = fake({"signing_key_hex": KEY_HEX})
+    try:
+        report = check(tmp_path, {"mavlink": {"signing_key_file": key_file(tmp_path, 0o600)}}, f"udpout:127.0.0.1:{fa.port}")
+    finally:
+        fa.stop()
+    assert report.ok, report.text()
+    assert report.item("signing").detail.startswith("signed with our key:")
+    assert report.item("signing key").status == PASS
+    # An invalid config file: reported as a failed item, nothing else is tried.
+    bad = run_check(write_yaml(tmp_path / "bad.yaml", {"alarm": {"alarm_force_n": -1}}), "udpout:127.0.0.1:9")
+    assert [i.name for i in bad.failures] == ["config"] and "alarm.alarm_force_n: must be > 0" in bad.failures[0].detail
+    # A log folder that cannot be created (its parent is a file).
+    (tmp_path / "afile").write_text("")
+    blocked = check(tmp_path, {"logging": {"log_dir": str(tmp_path / "afile" / "logs")}}, f"udpout:127.0.0.1:{free_port()}")
+    assert blocked.item("log folder").status == FAIL and "LogsDirectory=" in blocked.item("log folder").fix
