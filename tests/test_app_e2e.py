@@ -146,6 +146,18 @@ def test_paper_circle_5n_over_mavlink(tmp_path):
     assert m["rmse_steady_m"] < ARDUCOPTER_STEADY_RMSE_M
     assert m["force_relative_error"] <= 0.05
     # the stale MOT_THST_HOVER (0.54 reported, 0.49 true) is learned: scale ~ 0.54 / 0.49
+    # on the wire: the wind estimate to the ground station at ~publish_rate_hz, state changes as STATUSTEXT
+    out = [m for d, m in run.tlog() if d == "out"]
+    named = [m for m in out if m.get_type() == "NAMED_VALUE_FLOAT"]
+    assert {m.name for m in named} == {"WIND_FX", "WIND_FY", "WIND_ALRM"}
+    fy = [(m.time_boot_ms * 1e-3, m.value) for m in named if m.name == "WIND_FY"]
+    rate = (len(fy) - 1) / (fy[-1][0] - fy[0][0])
+    assert rate == pytest.approx(cfg.mavlink.publish_rate_hz, rel=0.1)
+    t0 = run.flight.supervisor.mission_start_s
+    steady_fy = [v for t, v in fy if 15.0 < t - t0 < 40.0]
+    assert np.median(steady_fy) == pytest.approx(5.0, abs=0.05)
+    texts = [m.text for m in out if m.get_type() == "STATUSTEXT"]
+    assert [t.split(":")[0] for t in texts if t.startswith("STW ")] == ["STW WAITING_HEALTHY", "STW TRACKING", "STW LANDING", "STW DONE"]
     true_hover = cfg.vehicle.weight_n / cfg.vehicle.max_thrust_n
     assert run.summary["thrust_scale"] == pytest.approx(cfg.autopilot.mot_thst_hover / true_hover, rel=0.03)
 

@@ -199,3 +199,16 @@ def test_bad_telemetry_never_produces_a_command_outside_limits(config):
     assert vehicle.decoder.rejected["attitude not finite"] >= 20 and vehicle.decoder.rejected["position jump"] >= 5
     # after the reset the reference moved with the telemetry: the vehicle stays put
     assert abs(vehicle.plant.position[0]) < 0.05
+
+
+def test_alarm_level_above_75_percent_of_land_capacity_is_warned(config):
+    vehicle = FakeVehicle(config)
+    Supervisor(config, vehicle, make_controller("sta", config), load_mission(config, "hover"), hover_throttle=0.39,
+               autopilot_angle_max_rad=math.radians(30.0))
+    # m g tan 30 deg = 5.9 N: the 6.5 N alarm would hand LAND a wind it cannot hold (SPEC 8)
+    assert [t for sev, t in vehicle.texts if sev == "WARNING"] == [
+        "wind alarm 6.5 N above 75% of the LAND capacity 5.9 N (ANGLE_MAX 30 deg)"]
+    quiet = FakeVehicle(config)
+    Supervisor(config, quiet, make_controller("sta", config), load_mission(config, "hover"), hover_throttle=0.39,
+               autopilot_angle_max_rad=math.radians(45.0))
+    assert quiet.texts == []
