@@ -39,6 +39,7 @@ class Client:
         self.texts: list[str] = []
         self.last_time_boot_s = 0.0  # newest time_boot_ms seen: the sim clock as received
         self.received: collections.Counter = collections.Counter()  # messages seen, by type
+        self.last: dict = {}  # newest message seen, by type
         self.heartbeat()
 
     def close(self) -> None:
@@ -57,6 +58,7 @@ class Client:
             if msg is None:
                 continue
             self.received[msg.get_type()] += 1
+            self.last[msg.get_type()] = msg
             if msg.get_type() == "STATUSTEXT":
                 self.texts.append(msg.text)
             self.last_time_boot_s = max(self.last_time_boot_s, getattr(msg, "time_boot_ms", 0) / 1000.0)
@@ -71,8 +73,16 @@ class Client:
         ack = self.recv("COMMAND_ACK", timeout_s, lambda m: m.command == command)
         return None if ack is None else ack.result
 
-    def set_mode(self, mode: int):
-        return self.command(mavlink.MAV_CMD_DO_SET_MODE, mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, mode)
+    def set_mode(self, mode: int, timeout_s: float = 5.0):
+        return self.command(mavlink.MAV_CMD_DO_SET_MODE, mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, mode, timeout_s=timeout_s)
+
+    def request(self, msg_id: int):
+        """MAV_CMD_REQUEST_MESSAGE; the message (it arrives before the ACK) or None."""
+        name = mavlink.mavlink_map[msg_id].msgname
+        before = self.received[name]
+        if self.command(mavlink.MAV_CMD_REQUEST_MESSAGE, msg_id) != mavlink.MAV_RESULT_ACCEPTED:
+            return None
+        return self.last[name] if self.received[name] > before else self.recv(name, 2.0)
 
     def set_rate(self, msg_id: int, hz: float):
         return self.command(mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, msg_id, 1e6 / hz if hz > 0 else -1)

@@ -171,3 +171,18 @@ def test_auto_disarm_after_disarm_delay_on_the_ground():
     assert fw.armed
     _run(fw, 1.0)
     assert not fw.armed and ("Disarming motors" in [t for _, t in fw.texts])
+
+
+def test_arming_checks_and_force_arm():
+    fw, quad, _ = _vehicle(airborne=False)
+    assert fw.arm() == 4 and fw.texts[-1][1] == "Arm: System not initialised"  # before "ArduPilot Ready"
+    assert fw.arm(force=True) == 4  # a mandatory check: force cannot skip it
+    _run(fw, fw.config.autopilot.boot.ekf_attitude_s + 0.1)
+    assert fw.arm() == 4 and fw.texts[-1][1] == "PreArm: Need Alt Estimate"
+    assert fw.arm(force=True) == 0 and fw.armed  # 2989 / 21196: pre-arm checks skipped
+    assert fw.disarm() == 0 and not fw.armed
+    assert fw.set_mode(Mode.LAND) and fw.arm(force=True) == 4 and fw.texts[-1][1] == "Arm: Mode not armable"
+    assert fw.set_mode(Mode.GUIDED)
+    _run(fw, fw.config.autopilot.boot.arm_ready_s)
+    assert fw.arm() == 4 and fw.texts[-1][1] == "PreArm: Need Position Estimate"
+    assert fw.set_mode(Mode.GUIDED_NOGPS) and fw.arm() == 0

@@ -67,6 +67,10 @@ def test_mode_changes_acks_and_texts(vehicle):
     assert c.wait_heartbeat(lambda m: m.custom_mode == 20) is not None
     assert c.recv("COMMAND_ACK", 0.3) is None
     assert c.command(12345) == mavlink.MAV_RESULT_UNSUPPORTED
+    # COMMAND_INT works like COMMAND_LONG.
+    c.mav.command_int_send(1, 1, 0, mavlink.MAV_CMD_DO_SET_MODE, 0, 0, 1, 5, 0, 0, 0, 0, 0)
+    assert c.recv("COMMAND_ACK", 2.0, lambda m: m.command == mavlink.MAV_CMD_DO_SET_MODE).result == mavlink.MAV_RESULT_ACCEPTED
+    assert c.wait_heartbeat(lambda m: m.custom_mode == 5) is not None
 
 
 def test_mode_change_fails_armed_without_position():
@@ -218,6 +222,25 @@ def test_signing_drops_unsigned_setpoints_and_flies_signed():
         signed.close()
 
 
+def test_setup_signing_message_turns_signing_on_but_not_while_armed():
+    key = bytes(range(100, 132))
+    with FakeAutopilot(fast_config(), ["udpin:127.0.0.1:0"], speedup=20.0, airborne=True) as fa:
+        c = Client(fa.port)
+        c.mav.setup_signing_send(1, 1, list(key), 1000)
+        assert c.set_mode(5) == mavlink.MAV_RESULT_ACCEPTED  # armed: SETUP_SIGNING ignored (PR #10311)
+        assert not fa.links[0].signing_enabled
+        assert c.command(mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 0, 21196) == mavlink.MAV_RESULT_ACCEPTED  # forced disarm
+        c.mav.setup_signing_send(1, 1, list(key), 1000)
+        assert c.set_mode(4, timeout_s=0.5) is None  # now unsigned commands are dropped, no ACK
+        assert fa.links[0].signing_enabled
+        signed = Client(fa.port, key=key)
+        assert signed.set_mode(4) == mavlink.MAV_RESULT_ACCEPTED
+        signed.mav.setup_signing_send(1, 1, [0] * 32, 0)  # all-zero key: signing off
+        assert c.set_mode(5) == mavlink.MAV_RESULT_ACCEPTED
+        c.close()
+        signed.close()
+
+
 def _random_message(rng: random.Random, mav):
     """A valid MAVLink 2 message of a random type with random field values."""
     names = [n for n in dir(mavlink) if n.startswith("MAVLink_") and n.endswith("_message")]
@@ -345,10 +368,15 @@ def test_every_supported_message_can_be_requested_and_attitude_target_echoes():
         c.position(type("Ref", (), {"position_ned": (1.0, 0.0, -2.0), "velocity_ned": (0.0, 0.0, 0.0), "acceleration_ned": (0.0, 0.0, 0.0), "yaw": 0.0})())
         assert fa.wait_sim_time(fa.firmware.time_boot_s + 0.5)
         for msg_id in sorted(fa.telemetry.builders):
-            name = mavlink.mavlink_map[msg_id].msgname
-            before = c.received[name]
-            assert c.command(mavlink.MAV_CMD_REQUEST_MESSAGE, msg_id) == mavlink.MAV_RESULT_ACCEPTED, name
-            assert c.received[name] > before or c.recv(name, 2.0) is not None, name  # it precedes the ACK
+            assert c.request(msg_id) is not None, mavlink.mavlink_map[msg_id].msgname
+        imu = c.request(mavlink.MAVLINK_MSG_ID_SCALED_IMU)
+        assert imu.zacc == pytest.approx(-1000, abs=30) and abs(imu.xacc) < 100  # near hover: ~1 g up, in mG
+        fa.call(lambda: (fa.firmware.params.set("SIM_WIND_SPD", 5.0), fa.firmware.params.set("SIM_WIND_DIR", 270.0)))
+        assert fa.wait_sim_time(fa.firmware.time_boot_s + 0.5)
+        wind = c.request(mavlink.MAVLINK_MSG_ID_WIND)
+        assert wind.direction == pytest.approx(270.0, abs=0.5) and wind.speed == pytest.approx(5.0, abs=0.01)
+        force = [m for m in (c.request(mavlink.MAVLINK_MSG_ID_NAMED_VALUE_FLOAT),) if m is not None]
+        assert force and c.last["NAMED_VALUE_FLOAT"].name in ("SIM_WF_N", "SIM_WF_E")
         assert c.set_rate(mavlink.MAVLINK_MSG_ID_POSITION_TARGET_LOCAL_NED, 10) == mavlink.MAV_RESULT_ACCEPTED
         target = c.recv("POSITION_TARGET_LOCAL_NED", 2.0)
         assert target.x == pytest.approx(1.0, abs=0.3) and target.coordinate_frame == mavlink.MAV_FRAME_LOCAL_NED

@@ -167,8 +167,13 @@ class Link:
         while q and q[0][0] <= now_s:
             self._write(q.popleft()[1])
 
-    def poll(self, now_s: float) -> list:
-        """Messages received and due now (after faults); BAD_DATA counted, not returned."""
+    def poll(self, now_s: float):
+        """Yield the messages received and due now (after faults), one chunk at a time.
+
+        A generator, so each message is handled before the next chunk is parsed: a
+        SETUP_SIGNING applies to the very next message, as on ArduPilot. BAD_DATA is
+        counted, not yielded.
+        """
         f = self.faults
         for _ in range(READ_CHUNKS_PER_POLL):
             try:
@@ -190,11 +195,13 @@ class Link:
                     self.stats.dropped_in += 1
                     continue
                 self._in_queue.append((now_s + f.latency_s, msg))
-        out = []
+            yield from self._due(now_s)
+        yield from self._due(now_s)
+
+    def _due(self, now_s: float):
         q = self._in_queue
         while q and q[0][0] <= now_s:
-            out.append(q.popleft()[1])
-        return out
+            yield q.popleft()[1]
 
     def _parse(self, data: bytes) -> list:
         try:
