@@ -37,7 +37,8 @@ class Peer(threading.Thread):
     def __init__(self, port: int, *, sysid: int = 1, params: dict | None = None, heartbeat_hz: float = 20.0,
                  deny_intervals: tuple[int, ...] = (), ack_commands: bool = True, stick_modes: bool = True,
                  arm_refusal: str | None = None, telemetry=level_hover, signing_key: bytes | None = None,
-                 stream_without_request: bool = False, mode: int = 0, ignore_commands: tuple[int, ...] = ()):
+                 stream_without_request: bool = False, mode: int = 0, ignore_commands: tuple[int, ...] = (),
+                 gimbal_heartbeat: bool = False, ack_target: tuple[int, int] = (0, 0)):
         super().__init__(daemon=True)
         self.conn = mavutil.mavlink_connection(f"udpout:127.0.0.1:{port}", source_system=sysid, source_component=1,
                                                dialect="ardupilotmega")
@@ -48,6 +49,10 @@ class Peer(threading.Thread):
         self.deny_intervals = set(deny_intervals)
         self.ack_commands = ack_commands
         self.ignore_commands = set(ignore_commands)
+        self.gimbal = None
+        if gimbal_heartbeat:  # a gimbal on the same system, compid 154, heartbeats with mode 0
+            self.gimbal = mavutil.mavlink.MAVLink(self.conn, srcSystem=sysid, srcComponent=154)
+        self.ack_target = ack_target
         self.stick_modes = stick_modes
         self.arm_refusal = arm_refusal
         self.telemetry = telemetry
@@ -86,6 +91,8 @@ class Peer(threading.Thread):
                 next_hb = now + self.heartbeat_period
                 base = 1 | 16 | 64 | (128 if self.armed else 0)
                 self.conn.mav.heartbeat_send(2, 3, base, self.mode, 4 if self.armed else 3)
+                if self.gimbal is not None:
+                    self.gimbal.heartbeat_send(26, 8, 0, 0, 4)
             if now >= next_tel and (self.streaming or 30 in self.intervals or self.data_streams):
                 period = 1e-6 * self.intervals.get(32, 20000.0)
                 next_tel = now + period
@@ -109,7 +116,7 @@ class Peer(threading.Thread):
 
     def _ack(self, command: int, result: int) -> None:
         if self.ack_commands:
-            self.conn.mav.command_ack_send(command, result)
+            self.conn.mav.command_ack_send(command, result, 0, 0, *self.ack_target)
 
     def _handle(self, msg) -> None:
         kind = msg.get_type()

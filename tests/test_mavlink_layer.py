@@ -296,3 +296,21 @@ def test_tlog_holds_both_directions_and_reads_back(config, tmp_path):
         seen[key] = seen.get(key, 0) + 1
     assert seen[("HEARTBEAT", 1)] >= 1 and seen[("HEARTBEAT", 191)] >= 1
     assert seen[("ATTITUDE", 1)] > 3 and seen[("COMMAND_LONG", 191)] >= 5 and seen[("STATUSTEXT", 191)] == 1
+
+
+def test_other_components_heartbeats_are_not_the_vehicle_mode(connect):
+    vehicle, peer = connect(gimbal_heartbeat=True, mode=4)
+    vehicle.wait_heartbeat(2.0)
+    pump_for(vehicle, 0.3)
+    assert vehicle.decoder.status.custom_mode == 4 and vehicle.decoder.heartbeat_count >= 3
+    assert vehicle.link.counters["other_component"] >= 3
+
+
+def test_an_ack_addressed_to_someone_else_does_not_confirm(connect):
+    vehicle, peer = connect(ack_target=(255, 190), ignore_commands=())
+    vehicle.wait_heartbeat(2.0)
+    tx = vehicle.submit(SetMode(4, 0.2, 0, 0.3, vehicle.decoder))
+    while tx.pending:
+        vehicle.pump(0.02)
+    # the peer changed mode, so the heartbeat confirms it; the foreign ACK did not count
+    assert tx.status is TxStatus.DONE and not tx.acked and peer.mode == 4

@@ -161,6 +161,7 @@ class Supervisor:
         self._lost_from: FlightState | None = None
         self._lost_since = 0.0
         self._blind_land_at = 0.0
+        self._blind_land_sent = False
         self._touch_since: float | None = None
         self._last_setpoint = None       # sent on the previous sample
         self._last_ref: Reference | None = None
@@ -300,7 +301,9 @@ class Supervisor:
 
     def _disarmed(self) -> None:
         touched = self.outcome.touchdown_time_s is not None
-        if touched or self.state in (FlightState.LANDING, FlightState.YIELDED):
+        landing = self.state in (FlightState.LANDING, FlightState.YIELDED) or (
+            self.state is FlightState.LINK_LOST and self._blind_land_sent)
+        if touched or landing:
             self.outcome.landed_disarmed = True
             self._finish(True, "landed and disarmed" if touched else "disarmed by the autopilot")
         else:
@@ -635,10 +638,11 @@ class Supervisor:
                 self._lost_from = self.state
                 self._lost_since = self._last_sample_at
                 self._blind_land_at = self._lost_since + self.link_cfg.resume_s
-                self._set_state(FlightState.LINK_LOST, f"no telemetry for {self.link_cfg.timeout_s:g} s: not commanding")
+                self._set_state(FlightState.LINK_LOST, f"no valid telemetry for {self.link_cfg.timeout_s:g} s: not commanding")
         if self.state is FlightState.LINK_LOST and now >= self._blind_land_at:
             self._blind_land_at = now + self.link_cfg.land_retry_s
             self.vehicle.request_mode_unconfirmed(MODE_LAND)
+            self._blind_land_sent = True
             log.warning("link down for %.1f s: LAND requested blindly", now - self._lost_since)
         if self.state is FlightState.LANDING and self._land_tx is not None:
             self._landing_tx(now)

@@ -129,14 +129,18 @@ class CommandLong(Transaction):
         self.params = params
         self.result: int | None = None
         self.acked = False
+        self._source = (0, 0)
 
     def _send(self, link) -> None:
+        self._source = (link.source_system, link.source_component)
         link.command_long(self.command, self.params, confirmation=min(255, self.attempts - 1))
 
     def on_message(self, msg, now: float) -> None:
         super().on_message(msg, now)
         if msg.get_type() != "COMMAND_ACK" or msg.command != self.command or not self.pending:
             return
+        if not self._for_us(msg):
+            return  # the answer to someone else's command (ArduPilot addresses ACKs)
         self.result = int(msg.result)
         if self.result == MAV_RESULT_IN_PROGRESS:
             self._deadline = now + self.timeout_s
@@ -150,6 +154,10 @@ class CommandLong(Transaction):
 
     def _accepted(self, now: float) -> None:
         self.done()
+
+    def _for_us(self, msg) -> bool:
+        ts, tc = getattr(msg, "target_system", 0), getattr(msg, "target_component", 0)
+        return ts in (0, self._source[0]) and tc in (0, self._source[1])
 
     def _timeout_reason(self) -> str:
         return f"no COMMAND_ACK after {self.attempts} tries" if not self.acked else f"not confirmed after {self.attempts} tries"

@@ -155,9 +155,9 @@ class TlogWriter:
 class MavlinkLink:
     """One MAVLink 2 connection to an autopilot, with the companion's heartbeat.
 
-    ``receive`` returns the next message from the target system (others are counted and
-    dropped: a ground station's traffic is not telemetry), sending the heartbeat when
-    due. ``mav`` is pymavlink's encoder for the ``*_send`` calls.
+    ``receive`` returns the next message from the target system and component (others
+    are counted and dropped: a ground station's or a gimbal's traffic is not the
+    autopilot's telemetry), sending the heartbeat when due. ``mav`` is pymavlink's encoder for the ``*_send`` calls.
     """
 
     def __init__(
@@ -182,7 +182,7 @@ class MavlinkLink:
         self.target_component = target_component
         self.clock = clock or VehicleClock()
         self.heartbeat_period_s = 1.0 / heartbeat_rate_hz
-        self.counters = {"received": 0, "sent": 0, "bad_data": 0, "other_system": 0}
+        self.counters = {"received": 0, "sent": 0, "bad_data": 0, "other_system": 0, "other_component": 0}
         self.peer_signs = False  # the autopilot's newest message carried a signature
         self.other_systems: set[int] = set()
         self._next_heartbeat = 0.0
@@ -262,6 +262,11 @@ class MavlinkLink:
                 if msg.get_srcSystem() != self.target_system:
                     self.counters["other_system"] += 1
                     self.other_systems.add(msg.get_srcSystem())
+                    continue
+                if msg.get_srcComponent() != self.target_component:
+                    # A gimbal's or another companion's traffic routed through the
+                    # autopilot: its HEARTBEAT is not the vehicle's mode.
+                    self.counters["other_component"] += 1
                     continue
                 self.counters["received"] += 1
                 buf = msg.get_msgbuf()  # MAVLink 2 incompat_flags bit 0: signed (verified or not)
