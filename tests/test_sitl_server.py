@@ -390,4 +390,7 @@ def test_every_supported_message_can_be_requested_and_attitude_target_echoes():
         assert echo is not None and echo.q == pytest.approx(list(q), abs=1e-6)
         assert echo.thrust == pytest.approx(fa.plant.hover_throttle, abs=0.1)  # throttle_in of the altitude hold
         assert c.recv("COMMAND_ACK", 0.2) is None  # SET_* messages get no ACK
+        c.mav.timesync_send(0, 123456789)
+        sync = c.recv("TIMESYNC", 2.0, lambda m: m.ts1 == 123456789)
+        assert sync is not None and abs(sync.tc1 * 1e-9 - fa.firmware.time_boot_s) < 1.0  # sim time, ns
         c.close()

@@ -83,7 +83,7 @@ class MessageHandler:
             return
         try:
             handler(link, msg)
-        except (ValueError, TypeError, OverflowError, KeyError, IndexError, UnicodeError) as exc:
+        except (ValueError, TypeError, ArithmeticError, KeyError, IndexError, UnicodeError) as exc:
             self.errors += 1
             logger.debug("bad %s ignored: %s", msg.get_type(), exc)
 
