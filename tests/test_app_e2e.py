@@ -367,3 +367,35 @@ def test_signed_link_flies_and_a_keyless_companion_is_told_why(tmp_path):
     unsigned = test_config(autopilot={"signing_key_hex": key.hex()})
     with pytest.raises(LinkError, match="signs its MAVLink 2 messages.*set mavlink.signing_key_file"):
         Run(tmp_path / "unsigned", unsigned, connect_only=True)
+
+
+def test_run_command_against_a_stwind_sitl_process(tmp_path, capsys):
+    """The user's path: ``stwind-sitl`` in its own process, ``stwind-companion run`` auto-engaging."""
+    import json
+    import subprocess
+    import sys
+
+    import yaml
+
+    from stwind_companion.cli import main
+
+    cfg_file = tmp_path / "sim.yaml"
+    cfg_file.write_text(yaml.safe_dump({"autopilot": {"boot": FAST_BOOT, "guid_options": 8},
+                                        "mission": {"hover": {"duration_s": 5.0}}}))
+    sitl = subprocess.Popen([sys.executable, "-m", "sitl.cli", "--connect", "udpin:127.0.0.1:0", "--lockstep",
+                             "--config", str(cfg_file), "--wind-force", "2", "--wind-dir-deg", "90"],
+                            stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
+    try:
+        line = sitl.stdout.readline()
+        assert line.startswith("stwind-sitl: ready"), line
+        port = int(line.split()[-1])
+        code = main(["-q", "run", "--connect", f"udpout:127.0.0.1:{port}", "--config", str(cfg_file), "--engage", "auto",
+                     "--mission", "hover", "--log-dir", str(tmp_path / "logs")])
+    finally:
+        sitl.terminate()
+        sitl.wait(timeout=10)
+    result = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert code == 0, result
+    assert result["outcome"] in ("landed and disarmed", "landed, still armed: disarm from the RC or ground station")
+    assert result["metrics"]["cycles"] == pytest.approx(250, abs=2)
+    assert result["metrics"]["peak_wind_estimate_n"] == pytest.approx(2.0, abs=0.2)
