@@ -228,7 +228,7 @@ def _signing_key(report: CheckReport, config) -> bool:
         load_signing_key(path)
     except LinkError as exc:
         text, fix = _split_fix(str(exc))
-        report.add("signing key", FAIL, text, (fix + "; " if fix else "") + f"the service user (stwind) must own "
+        report.add("signing key", FAIL, text, (fix + "; " if fix else "") + "the service user (stwind) must own "
                    "it; it holds the 32-byte key, raw or as 64 hex digits")
         return False
     report.add("signing key", PASS, f"{path}: 32-byte key, readable by its owner only")
