@@ -105,6 +105,8 @@ class AutopilotParameters(ParameterTable):
         speed, from_deg, turb, force_n, force_dir_deg = wind
         super().__init__(
             [
+                # Reported, and settable, but like ArduPilot's they take effect after a
+                # reboot, i.e. never here: the links keep config.autopilot.sysid / loop rate.
                 Parameter("SYSID_THISMAV", INT16, ap.sysid, 1, 255),
                 Parameter("SCHED_LOOP_RATE", INT16, ap.loop_rate_hz, 50, 2000),
                 Parameter("GUID_OPTIONS", INT32, ap.guid_options, 0, 2**24),
