@@ -25,6 +25,7 @@ from sitl_client import FAST_BOOT
 from stwind_companion.app.runner import Flight
 from stwind_companion.config import load_config
 from stwind_companion.service import Notifier, ServiceRun
+from stwind_companion.service.notify import STATUS_MAX_CHARS
 from test_service_notify import NotifyListener
 
 MODES = {"LAND": 9, "BRAKE": 17, "LOITER": 5, "GUIDED": 4}
@@ -227,3 +228,21 @@ def test_restart_in_flight_applies_the_policy_and_never_reengages(tmp_path, enga
         # auto would arm and take off again: the run ends once the policy is confirmed
         assert fa.firmware.armed and fa.firmware.mode == MODES["BRAKE"]
         assert run.summary["outcome"]["reason"] == "restarted in flight: BRAKE confirmed; not re-engaging"
+
+
+def test_run_refuses_to_start_with_a_key_file_others_can_read(tmp_path, capsys, monkeypatch):
+    key = tmp_path / "signing.key"
+    key.write_text("5a" * 32 + "\n")
+    key.chmod(0o644)
+    cfg = tmp_path / "config.yaml"
+    cfg.write_text(yaml.safe_dump({"mavlink": {"signing_key_file": str(key)}, "logging": {"log_dir": str(tmp_path / "logs")}}))
+    listener, address = NotifyListener.on_path(tmp_path)
+    monkeypatch.setenv("NOTIFY_SOCKET", address)
+    from stwind_companion.cli import main
+
+    assert main(["run", "--connect", "udpout:127.0.0.1:9", "--config", str(cfg)]) == 2
+    assert f"signing key {key}: readable by other users (mode 644); fix: chmod 600 {key}" in capsys.readouterr().err
+    listener.close()
+    (message,) = listener.non_watchdog()  # no READY: systemd sees a failed start, `systemctl status` says why
+    assert message.startswith(f"STOPPING=1\nSTATUS=failed: signing key {key}: readable by other users (mode 644)")
+    assert len(message.split("STATUS=")[1]) <= STATUS_MAX_CHARS
