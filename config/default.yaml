@@ -298,11 +298,12 @@ link:                               # telemetry loss (issue 6)
   # No valid LOCAL_POSITION_NED for timeout_s -> stop commanding (ArduCopter's
   # GUID_TIMEOUT, 3 s, then levels the vehicle and holds altitude). Back within
   # resume_s and still GUIDED -> re-initialise the controller and go on; longer ->
-  # request LAND. resume_s stays below GUID_TIMEOUT, so a resumed vehicle is still
-  # flying the companion's last target, not drifting level in the wind.
+  # request LAND (nothing is sent while the link is down: a pilot may have taken over).
+  # resume_s stays below GUID_TIMEOUT, so a resumed vehicle is still flying the
+  # companion's last target, not drifting level in the wind.
   timeout_s: 0.5                    # s
   resume_s: 2.0                     # s
-  land_retry_s: 1.0                 # s, period of LAND requests while the link is down
+  land_retry_s: 1.0                 # s, period of re-requests while LAND is not confirmed
 
 supervisor:                         # state machine (issue 6)
   # auto: the companion sets GUIDED, arms and takes off (the SITL demo); on_guided (the

@@ -33,6 +33,11 @@ class FakeTx:
     def pending(self) -> bool:
         return self.status is TxStatus.PENDING
 
+    def cancel(self, reason: str) -> None:
+        if self.pending:
+            self.status = TxStatus.FAILED
+            self.error = f"{self.description}: cancelled ({reason})"
+
 
 @dataclass
 class Plant:
@@ -99,6 +104,8 @@ class FakeVehicle:
         self.mode_requests: list = []   # (vehicle time, custom mode, confirmed?)
         self.named: list = []
         self.refuse_modes: set = set()
+        self.slow_modes: set = set()
+        self.pending_tx: list = []
         self.arm_refusals = 0           # how many arm attempts fail first
         self.autopilot_disarms_on_touchdown = True
         self.touchdown_at: float | None = None
@@ -112,12 +119,13 @@ class FakeVehicle:
         self.mode_requests.append((self.t, custom_mode, True))
         if custom_mode in self.refuse_modes:
             return FakeTx(f"set mode {custom_mode}", TxStatus.FAILED, f"set mode {custom_mode}: FAILED")
+        if custom_mode in self.slow_modes:  # not yet taken: the test decides what happens
+            tx = FakeTx(f"set mode {custom_mode}", TxStatus.PENDING)
+            self.pending_tx.append(tx)
+            return tx
         self.mode = custom_mode
         self.heartbeat()  # a real SetMode is DONE only once a heartbeat shows the mode
         return FakeTx(f"set mode {custom_mode}")
-
-    def request_mode_unconfirmed(self, custom_mode: int) -> None:
-        self.mode_requests.append((self.t, custom_mode, False))
 
     def arm(self):
         if self.arm_refusals > 0:

@@ -158,8 +158,7 @@ def test_link_loss_short_resumes_long_lands(config):
             vehicle.t += DT
             sup.step(None)
         assert sup.state is FlightState.LINK_LOST and len(vehicle.setpoints) == n0
-        blind = [m for t, m, confirmed in vehicle.mode_requests if not confirmed]
-        assert blind == ([] if cut_s < config.link.resume_s else [9] * len(blind)) and (cut_s < 2.0 or blind)
+        assert not [m for t, m, _ in vehicle.mode_requests if t > vehicle.t - cut_s]  # nothing while down
         run(sup, vehicle, 1.0)
         assert sup.state is expect, transitions
         assert sup.outcome.link_losses and sup.outcome.link_losses[0][1] == pytest.approx(cut_s + DT, abs=0.03)
@@ -212,3 +211,18 @@ def test_alarm_level_above_75_percent_of_land_capacity_is_warned(config):
     Supervisor(config, quiet, make_controller("sta", config), load_mission(config, "hover"), hover_throttle=0.39,
                autopilot_angle_max_rad=math.radians(45.0))
     assert quiet.texts == []
+
+
+def test_pilot_override_while_land_is_pending_cancels_the_request(config):
+    sup, vehicle, _ = make(config)
+    pilot_takes_off_in_guided(sup, vehicle)
+    vehicle.slow_modes = {9}
+    sup.request_landing("test")
+    land_tx = vehicle.pending_tx[-1]
+    run(sup, vehicle, 0.5)
+    assert sup.state is FlightState.LANDING and land_tx.pending
+    vehicle.mode = 5  # the pilot takes over before LAND took
+    vehicle.heartbeat()
+    sup.step(None)
+    assert sup.state is FlightState.YIELDED
+    assert not land_tx.pending and "cancelled (pilot selected LOITER)" in land_tx.error

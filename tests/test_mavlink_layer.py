@@ -314,3 +314,14 @@ def test_an_ack_addressed_to_someone_else_does_not_confirm(connect):
         vehicle.pump(0.02)
     # the peer changed mode, so the heartbeat confirms it; the foreign ACK did not count
     assert tx.status is TxStatus.DONE and not tx.acked and peer.mode == 4
+
+
+def test_cancelled_transaction_is_never_resent(connect):
+    vehicle, peer = connect(ignore_commands=(176,))
+    vehicle.wait_heartbeat(2.0)
+    tx = vehicle.set_mode(9)
+    pump_for(vehicle, 0.1)
+    tx.cancel("pilot took over")
+    pump_for(vehicle, 1.5)
+    assert tx.status is TxStatus.FAILED and "cancelled" in tx.error and tx not in vehicle.active
+    assert len([m for m in peer.of_type("COMMAND_LONG") if m.command == 176]) == 1 and not peer.of_type("SET_MODE")

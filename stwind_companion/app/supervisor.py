@@ -22,8 +22,8 @@ States (each change is logged, written to the flight's events and sent as STATUS
 - Link loss: no accepted sample for ``link.timeout_s`` -> LINK_LOST, nothing is sent
   (ArduCopter's GUID_TIMEOUT then levels the vehicle). Back within ``link.resume_s``
   (vehicle time, from time_boot_ms) and still GUIDED -> the controller restarts from
-  the current state; longer -> LAND (also requested blindly every ``link.land_retry_s``
-  while the link is still down).
+  the current state; longer -> LAND. Nothing is requested while the link is down: the
+  companion cannot see a pilot who took over meanwhile, and must not override them.
 - Wind alarm (SPEC 8, :class:`~stwind_companion.alarm.WindAlarm` on the always-live
   :class:`~stwind_companion.app.estimation.WindMonitor`): the warning is a STATUSTEXT
   once per episode; the alarm is a CRITICAL STATUSTEXT naming the force, then LAND.
@@ -159,9 +159,6 @@ class Supervisor:
         self._land_tx = None
         self._land_retry_at: float | None = None
         self._lost_from: FlightState | None = None
-        self._lost_since = 0.0
-        self._blind_land_at = 0.0
-        self._blind_land_sent = False
         self._touch_since: float | None = None
         self._last_setpoint = None       # sent on the previous sample
         self._last_ref: Reference | None = None
@@ -290,20 +287,20 @@ class Supervisor:
             self._yield(status)
 
     def _yield(self, status) -> None:
-        self._cancel_pending()
+        self._cancel_pending(f"pilot selected {status.mode}")
         self._set_state(FlightState.YIELDED, f"mode is {status.mode}: pilot in control, companion not commanding")
 
-    def _cancel_pending(self) -> None:
-        self._tx = None
-        self._land_tx = None
-        self._disarm_tx = None
-        self._retry_at = None
+    def _cancel_pending(self, reason: str) -> None:
+        """No re-sent LAND, arm or take-off may reach a vehicle the pilot has taken over."""
+        for tx in (self._tx, self._land_tx, self._disarm_tx):
+            if tx is not None:
+                tx.cancel(reason)
+        self._tx = self._land_tx = self._disarm_tx = None
+        self._retry_at = self._land_retry_at = None
 
     def _disarmed(self) -> None:
         touched = self.outcome.touchdown_time_s is not None
-        landing = self.state in (FlightState.LANDING, FlightState.YIELDED) or (
-            self.state is FlightState.LINK_LOST and self._blind_land_sent)
-        if touched or landing:
+        if touched or self.state in (FlightState.LANDING, FlightState.YIELDED):
             self.outcome.landed_disarmed = True
             self._finish(True, "landed and disarmed" if touched else "disarmed by the autopilot")
         else:
@@ -636,14 +633,7 @@ class Supervisor:
         if self.state in (FlightState.TAKEOFF, FlightState.TRACKING, FlightState.LANDING):
             if self._last_sample_at is not None and now - self._last_sample_at > self.link_cfg.timeout_s:
                 self._lost_from = self.state
-                self._lost_since = self._last_sample_at
-                self._blind_land_at = self._lost_since + self.link_cfg.resume_s
                 self._set_state(FlightState.LINK_LOST, f"no valid telemetry for {self.link_cfg.timeout_s:g} s: not commanding")
-        if self.state is FlightState.LINK_LOST and now >= self._blind_land_at:
-            self._blind_land_at = now + self.link_cfg.land_retry_s
-            self.vehicle.request_mode_unconfirmed(MODE_LAND)
-            self._blind_land_sent = True
-            log.warning("link down for %.1f s: LAND requested blindly", now - self._lost_since)
         if self.state is FlightState.LANDING and self._land_tx is not None:
             self._landing_tx(now)
         if self._disarm_tx is not None and not self._disarm_tx.pending:

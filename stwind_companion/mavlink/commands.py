@@ -111,6 +111,13 @@ class Transaction:
             self.status = TxStatus.DONE
             log.info("%s: confirmed", self.description)
 
+    def cancel(self, reason: str) -> None:
+        """Stop re-sending now (the owner no longer wants the effect); ends FAILED."""
+        if self.status is TxStatus.PENDING:
+            self.error = f"{self.description}: cancelled ({reason})"
+            self.status = TxStatus.FAILED
+            log.info("%s", self.error)
+
     def fail(self, reason: str) -> None:
         if self.status is not TxStatus.PENDING:
             return

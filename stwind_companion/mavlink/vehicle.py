@@ -135,10 +135,6 @@ class VehicleLink:
     def takeoff(self, altitude_m: float) -> Transaction:
         return self.submit(commands.takeoff(altitude_m, self.command_timeout_s, self.command_retries))
 
-    def request_mode_unconfirmed(self, custom_mode: int) -> None:
-        """A bare DO_SET_MODE with no wait: for a link that may be down (nothing can confirm)."""
-        self.link.command_long(commands.MAV_CMD_DO_SET_MODE, (commands.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, custom_mode))
-
     def send_setpoint(self, setpoint: AttitudeSetpoint, time_boot_ms: int) -> None:
         send_setpoint(self.link, setpoint, time_boot_ms)
         self.last_setpoint = setpoint
