@@ -2,7 +2,11 @@
 
 - each controller's ``update()``: median and p99 in microseconds, on a state sequence
   from a real closed-loop run (so the laws take their real branches);
-- the in-process simulator's speed as a multiple of real time (paper-circle, 5 N).
+- the in-process simulator's speed as a multiple of real time (paper-circle, 5 N);
+- the companion's loop latency, telemetry received -> setpoint sent, over loopback
+  (:func:`stwind_companion.app.latency.measure_loop_latency`);
+- ``replay`` speed in seconds per minute of flight, on the given logs (default: the
+  real ArduCopter SITL logs in ``../shared/data/arducopter-sitl`` when present).
 """
 
 from __future__ import annotations
@@ -11,6 +15,7 @@ import json
 import logging
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -23,8 +28,17 @@ def register(sub) -> None:
     p = sub.add_parser("bench", help="controller update latency and simulator speed")
     p.add_argument("--config", default=None)
     p.add_argument("--samples", type=int, default=20000, help="update() calls per controller")
+    p.add_argument("--latency-samples", type=int, default=2000, help="setpoints timed for the loop latency")
+    p.add_argument("--logs", nargs="*", default=None, help="flight logs for the replay speed (default: shared SITL logs)")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=main)
+
+
+SHARED_LOGS = Path(__file__).resolve().parents[2] / "shared" / "data" / "arducopter-sitl"
+
+
+def default_logs() -> list[Path]:
+    return sorted(SHARED_LOGS.glob("*/00000001.BIN")) + sorted(SHARED_LOGS.glob("*/flight.tlog"))
 
 
 def _percentiles_us(samples_s: list[float]) -> dict:
@@ -77,6 +91,16 @@ def main(args) -> int:
     result = {"controllers": bench_controllers(config, args.samples)}
     log.info("timing the in-process simulator")
     result["simulator"] = bench_simulator(config)
+    log.info("timing the loop latency over loopback (%d setpoints)", args.latency_samples)
+    from stwind_companion.app.latency import measure_loop_latency
+
+    result["loop_latency"] = measure_loop_latency(config, samples=args.latency_samples)
+    logs = default_logs() if args.logs is None else [Path(p) for p in args.logs]
+    if logs:
+        from stwind_companion.replay.bench import bench_replay
+
+        log.info("timing replay of %d logs", len(logs))
+        result["replay"] = bench_replay(logs, config, mass_kg=3.0 if args.logs is None else None)
     if args.json:
         json.dump(result, sys.stdout, indent=2)
         print()
@@ -86,4 +110,9 @@ def main(args) -> int:
         print(f"{name:<22}{r['median_us']:>12.2f}{r['p99_us']:>12.2f}")
     s = result["simulator"]
     print(f"simulator: {s['sim_seconds']:.0f} s simulated in {s['wall_seconds']:.2f} s wall = {s['real_time_factor']:.1f}x real time")
+    for kind, r in result["loop_latency"].items():
+        if isinstance(r, dict) and "median_us" in r:
+            print(f"loop latency {kind:<11} median {r['median_us']:8.1f} us   p99 {r['p99_us']:8.1f} us")
+    for r in result.get("replay", []):
+        print(f"replay {Path(r['log']).parent.name}/{Path(r['log']).name}: {r['seconds_per_flight_minute']} s per flight minute")
     return 0
