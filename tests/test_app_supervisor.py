@@ -226,3 +226,22 @@ def test_pilot_override_while_land_is_pending_cancels_the_request(config):
     sup.step(None)
     assert sup.state is FlightState.YIELDED
     assert not land_tx.pending and "cancelled (pilot selected LOITER)" in land_tx.error
+
+
+def test_position_lost_with_heartbeats_follows_the_autopilots_land(config):
+    sup, vehicle, transitions = make(config)
+    pilot_takes_off_in_guided(sup, vehicle)
+    run(sup, vehicle, 2.0)
+    n0 = len(vehicle.setpoints)
+    for k in range(int(3.0 / DT)):  # the EKF loses position: no LOCAL_POSITION_NED, heartbeats go on
+        vehicle.plant.step(vehicle.mode, vehicle.armed)
+        vehicle.t += DT
+        if k == 60:
+            vehicle.mode = 9  # ArduCopter's EKF failsafe lands
+        if k % 50 == 0 or k == 60:
+            vehicle.heartbeat()
+        sup.step(None)
+    assert transitions[-2:] == [FlightState.LINK_LOST, FlightState.LANDING] and len(vehicle.setpoints) == n0
+    assert not vehicle.mode_requests[1:]  # the companion requested nothing
+    run(sup, vehicle, 10.0, until=lambda: sup.done)
+    assert sup.done and sup.outcome.ok and sup.outcome.landed_disarmed

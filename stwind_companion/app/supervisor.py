@@ -285,6 +285,17 @@ class Supervisor:
                 self._yield(status)
         elif self.state is FlightState.ENGAGING and self._engage_step in ("arm", "takeoff") and not status.guided:
             self._yield(status)
+        elif self.state is FlightState.LINK_LOST and not status.guided:
+            # Heartbeats without position (e.g. the EKF lost it): the autopilot or the pilot
+            # changed mode meanwhile; the companion follows, it does not fight it.
+            if status.custom_mode == MODE_LAND:
+                self._lost_from = None
+                t = self._vehicle_time()
+                self.outcome.land_requested_time_s = self.outcome.land_requested_time_s or t
+                self.outcome.land_confirmed_time_s = self.outcome.land_confirmed_time_s or t
+                self._set_state(FlightState.LANDING, "no position telemetry; the autopilot is in LAND")
+            else:
+                self._yield(status)
 
     def _yield(self, status) -> None:
         self._cancel_pending(f"pilot selected {status.mode}")
@@ -630,7 +641,9 @@ class Supervisor:
                              error="not healthy")
         elif self.state is FlightState.ENGAGING:
             self._engaging(now)
-        if self.state in (FlightState.TAKEOFF, FlightState.TRACKING, FlightState.LANDING):
+        watched = self.state in (FlightState.TAKEOFF, FlightState.TRACKING) or (
+            self.state is FlightState.LANDING and not self._land_accepted())  # still holding the vehicle
+        if watched:
             if self._last_sample_at is not None and now - self._last_sample_at > self.link_cfg.timeout_s:
                 self._lost_from = self.state
                 self._set_state(FlightState.LINK_LOST, f"no valid telemetry for {self.link_cfg.timeout_s:g} s: not commanding")
