@@ -11,6 +11,8 @@ import numpy as np
 import pytest
 
 from sitl_client import Client, fast_config, fly, latest, mavlink
+from sitl.autopilot import ParameterWind
+from sitl.plant import DragModel
 from sitl.server import FakeAutopilot
 from stwind_companion import frames
 from stwind_companion.trajectory import Circle
@@ -176,31 +178,34 @@ def test_paper_circle_spec_scenario_5n_ramp(capsys):
 
 def test_paper_circle_matches_real_arducopter_at_26_deg(capsys):
     """The reference flight's protocol: steady wind from the west needing 26 deg of lean,
-    established before the circle; EKF-like noise on; errors from LOCAL_POSITION_NED as
-    the reference script measured them. Within 50 % of real ArduCopter (MSE x: 60 %)."""
+    10 s of position hold in it, then the circle; EKF-like noise on; errors from
+    LOCAL_POSITION_NED as the reference script measured them. Within 50 % of real
+    ArduCopter."""
     cfg = fast_config()
-    with FakeAutopilot(cfg, ["udpin:127.0.0.1:0"], lockstep=True, airborne=True, noise=True) as fa:
-        speed = fa.wind.air.drag.wind_speed_for_force(5.0)
-        fa.call(lambda: fa.firmware.params.set("SIM_WIND_SPD", speed))
-        fa.call(lambda: fa.firmware.params.set("SIM_WIND_DIR", 270.0))
+    speed = DragModel.from_config(cfg.sim.drag).wind_speed_for_force(5.0)
+    wind = ParameterWind(cfg, speed_m_s=speed, from_deg=270.0)
+    with FakeAutopilot(cfg, ["udpin:127.0.0.1:0"], lockstep=True, airborne=True, noise=True, wind=wind) as fa:
         c = Client(fa.port)
-        assert fa.wait_sim_time(fa.firmware.time_boot_s + 10.0)
+        assert c.set_rate(mavlink.MAVLINK_MSG_ID_LOCAL_POSITION_NED, 25) == mavlink.MAV_RESULT_ACCEPTED
+        hold = Circle(radius_m=0.0, origin_ned=(0.0, 0.0, -2.0))
+        fly(c, 10.0, lambda t, m: c.position(hold.reference(t)))
         tilt = math.degrees(frames.tilt_angle(fa.plant.truth.roll, fa.plant.truth.pitch))
-        assert tilt == pytest.approx(26.0, abs=1.5)
         figures = _fly_circle(fa, c)
         c.close()
+    assert tilt == pytest.approx(26.0, abs=1.5)
     with capsys.disabled():
         print(f"\npaper-circle, steady {speed:.1f} m/s wind ({tilt:.1f} deg), noise seed {fa.seed}: {figures} vs real {REAL_ARDUCOPTER_26DEG}")
-    assert figures["mse_y"] == pytest.approx(REAL_ARDUCOPTER_26DEG["mse_y"], rel=0.5)
-    assert figures["steady_rmse"] == pytest.approx(REAL_ARDUCOPTER_26DEG["steady_rmse"], rel=0.5)
-    # MSE x measures +55 % here (+27 % on average over noise seeds 1-5 in-process): its
-    # start transient in a crosswind is larger than the real vehicle's, a known gap.
-    assert figures["mse_x"] == pytest.approx(REAL_ARDUCOPTER_26DEG["mse_x"], rel=0.6)
+    for key, real in REAL_ARDUCOPTER_26DEG.items():
+        assert figures[key] == pytest.approx(real, rel=0.5), key
+    # Measured (repeatable: lock-step, seed 1): MSE x +41 %, MSE y +25 %, steady RMSE
+    # +28 %. The excess in x comes mostly from the plant's drag F = -(c1 + c2 |v_air|) v_air,
+    # which couples the crosswind into the along-track drag (0.62 vs 0.34 N/(m/s));
+    # ArduPilot's SITL applies its quadratic drag per body axis.
 
 
 def test_lockstep_is_fast_and_repeatable_and_speedup_is_paced(capsys):
     def forty_seconds():
-        with FakeAutopilot(fast_config(), ["udpin:127.0.0.1:0"], lockstep=True, airborne=True) as fa:
+        with FakeAutopilot(fast_config(), ["udpin:127.0.0.1:0"], lockstep=True, airborne=True, noise=True) as fa:
             c = Client(fa.port)
             c.set_rate(mavlink.MAVLINK_MSG_ID_LOCAL_POSITION_NED, 50)
             wall0 = time.perf_counter()

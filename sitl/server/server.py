@@ -27,10 +27,12 @@ steps its controller on telemetry timestamps (SPEC 4) runs unchanged at any spee
   ``autopilot.lockstep_timeout_s`` of wall time has passed, before it advances. After a
   timeout nobody is taken to be streaming: it free-runs (capped at ``speedup`` if one
   is given) until the next setpoint arrives, so boot, arming and ground-station use cost
-  one timeout, not one per sample. A companion that requests LOCAL_POSITION_NED and
-  answers every sample from the first is flown exactly one control period after each,
-  as fast as both can compute, and the run is repeatable bit for bit (noise off, or
-  from its seed). Samples pile up in the socket while it free-runs, so a lock-step
+  one timeout, not one per sample. The clock also stays at t = 0 until the first
+  setpoint (or one timeout after a client's first message; 2 s if nobody talks), while
+  it answers and sends what is due at t = 0. A companion that requests
+  LOCAL_POSITION_NED and answers every sample from the first (at t = 0) is flown
+  exactly one control period after each, as fast as both can compute, and the run is
+  repeatable bit for bit (noise off, or from its seed). Samples pile up in the socket while it free-runs, so a lock-step
   client should answer the NEWEST LOCAL_POSITION_NED it has (drain its socket), as
   SPEC 4.5 asks of the companion anyway.
 - ``on_step`` (Python only): called in the loop thread after every period with the
@@ -62,6 +64,8 @@ from stwind_companion.config import ConfigError, load_config, replace_in
 
 logger = logging.getLogger(__name__)
 
+LOCKSTEP_START_GRACE_S = 2.0
+"""Lock-step waits at t = 0 this long (wall) for a client that sends nothing at all."""
 MAX_LAG_S = 0.5
 """In speed-up mode, a backlog larger than this (sim s) is dropped rather than caught up."""
 IDLE_S = 0.002
@@ -272,6 +276,8 @@ class FakeAutopilot:
         awaited = 0
         timed_out_at = -1  # setpoint count at the last timeout: the stream has stopped
         timeout = self.config.autopilot.lockstep_timeout_s
+        if self.lockstep and not self._hold_at_start(timeout):
+            timed_out_at = 0
         while not self._stop.is_set():
             self._service(fw.time_boot_s)
             if waiting_since is not None:
@@ -305,6 +311,28 @@ class FakeAutopilot:
                 awaited = self.handler.setpoints
                 self.lockstep_waits += 1
             self.wall_time_s = time.perf_counter() - wall_start
+
+    def _hold_at_start(self, timeout: float) -> bool:
+        """Lock-step: stay at t = 0 until the first setpoint (True), so a run is repeatable.
+
+        It answers and sends what is due at t = 0 meanwhile (HEARTBEAT, the first sample
+        of each stream requested), and gives up (False) ``timeout`` after a client's
+        first message, or after ``LOCKSTEP_START_GRACE_S`` if nobody says anything.
+        """
+        start = time.perf_counter()
+        first_message: float | None = None
+        while not self._stop.is_set():
+            self._service(self.firmware.time_boot_s)
+            self._after_step()
+            if self.handler.setpoints > 0:
+                return True
+            now = time.perf_counter()
+            if first_message is None and any(link.stats.received for link in self.links):
+                first_message = now
+            if (first_message is not None and now - first_message > timeout) or now - start > LOCKSTEP_START_GRACE_S:
+                return False
+            self._idle(0.0005)
+        return False
 
     def _service(self, now: float) -> None:
         for link in self.links:
