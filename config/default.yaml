@@ -213,6 +213,10 @@ autopilot:                          # the fake ArduCopter (sitl.autopilot, stwin
   # MOT_THST_EXPO the firmware linearizes with; equal to sim.thrust_expo the produced
   # thrust is linear in the throttle; set it differently and the linearization is wrong.
   mot_thst_expo: 0.65               # MOT_THST_EXPO
+  # MOT_HOVER_LEARN: ArduCopter's default 2 learns MOT_THST_HOVER in level, slow flight
+  # (time constant 10 s; observed 0.39 -> 0.37 in a minute). Off here so the reported
+  # value stays stale and a companion that trusts it is caught; 2 to learn as ArduCopter.
+  mot_hover_learn: 0
   arming_delay_s: 2.0               # s, ARMING_DELAY: motors stay at idle after arming
   spool_time_s: 0.5                 # s, MOT_SPOOL_TIME: ground idle -> full throttle range
   fs_ekf_thresh: 0.8                # FS_EKF_THRESH: EKF variance above it = unhealthy

@@ -330,6 +330,7 @@ class AutopilotConfig:
     rtl_alt_m: float = num(ge=0)
     mot_thst_hover: float = num(ge=0.125, le=0.6875)
     mot_thst_expo: float = num(ge=0, le=0.95)
+    mot_hover_learn: int = num(ge=0, le=2)
     arming_delay_s: float = num(ge=0)
     spool_time_s: float = num(ge=0)
     fs_ekf_thresh: float = num(gt=0)

@@ -186,3 +186,13 @@ def test_arming_checks_and_force_arm():
     _run(fw, fw.config.autopilot.boot.arm_ready_s)
     assert fw.arm() == 4 and fw.texts[-1][1] == "PreArm: Need Position Estimate"
     assert fw.set_mode(Mode.GUIDED_NOGPS) and fw.arm() == 0
+
+
+def test_mot_thst_hover_stays_stale_unless_learning_is_on():
+    fw, quad, _ = _vehicle()
+    _run(fw, 20.0)
+    assert fw.params.hover_throttle_reported == pytest.approx(0.54)  # MOT_HOVER_LEARN 0: stale
+    assert fw.params.set("MOT_HOVER_LEARN", 2) is not None
+    _run(fw, 30.0)
+    learned = fw.params.hover_throttle_reported
+    assert abs(learned - quad.hover_throttle) < 0.1 * abs(0.54 - quad.hover_throttle)  # ~95 % of the way in 3 TC

@@ -420,6 +420,8 @@ class Firmware:
         throttle_out = min(throttle_out, self._spool) if self.armed else 0.0
         self.flown = FlownTarget(q, rates, throttle_in, throttle_out)
         self._update_land_detector(state, throttle_out, tilt, dt)
+        if self.params.hover_learning and self.armed and not self.land_complete and self._hover_conditions(state):
+            self.params.learn_hover_throttle(throttle_out, dt)
         self._check_auto_disarm(t, throttle_in, dt)
         self.plant.set_attitude_target(q, throttle_out, body_rates=rates if any(rates) else None)
         self.plant.advance(dt)
@@ -651,6 +653,12 @@ class Firmware:
         self._target_on(state, moving=True)
 
     # --- land detector, auto-disarm, failsafe --------------------------------------------
+
+    @staticmethod
+    def _hover_conditions(state: VehicleState) -> bool:
+        """Copter::update_throttle_hover: climb rate under 60 cm/s, lean under 5 deg."""
+        level = math.radians(5.0)
+        return abs(state.velocity_ned[2]) < 0.6 and abs(state.roll) < level and abs(state.pitch) < level
 
     def _update_accel(self, state: VehicleState, dt: float) -> None:
         v = state.velocity_ned

@@ -28,6 +28,7 @@ INT_TYPES = {
     mavlink.MAV_PARAM_TYPE_INT16,
     mavlink.MAV_PARAM_TYPE_INT32,
 }
+HOVER_LEARN_TC_S = 10.0
 INT8 = mavlink.MAV_PARAM_TYPE_INT8
 INT16 = mavlink.MAV_PARAM_TYPE_INT16
 INT32 = mavlink.MAV_PARAM_TYPE_INT32
@@ -126,6 +127,7 @@ class AutopilotParameters(ParameterTable):
                 Parameter("MOT_THST_HOVER", REAL32, ap.mot_thst_hover, 0.125, 0.6875),
                 Parameter("MOT_THST_EXPO", REAL32, ap.mot_thst_expo, 0.0, 0.95),
                 Parameter("MOT_SPOOL_TIME", REAL32, ap.spool_time_s, 0.0, 2.0),
+                Parameter("MOT_HOVER_LEARN", INT8, ap.mot_hover_learn, 0, 2),
                 Parameter("ARMING_CHECK", INT32, 1, 0, 2**20),
                 Parameter("FS_EKF_THRESH", REAL32, ap.fs_ekf_thresh, 0.6, 1.0),
                 Parameter("SIM_WIND_SPD", REAL32, speed, 0.0, 50.0),
@@ -205,6 +207,17 @@ class AutopilotParameters(ParameterTable):
     @property
     def hover_throttle_reported(self) -> float:
         return self.get("MOT_THST_HOVER")
+
+    def learn_hover_throttle(self, throttle: float, dt: float) -> None:
+        """AP_MotorsMulticopter::update_throttle_hover: MOT_THST_HOVER follows the throttle
+        (time constant AP_MOTORS_THST_HOVER_TC = 10 s), silently, like the real one."""
+        entry = self.entry("MOT_THST_HOVER")
+        learned = entry.value + dt / (dt + HOVER_LEARN_TC_S) * (throttle - entry.value)
+        entry.value = min(entry.maximum, max(entry.minimum, learned))
+
+    @property
+    def hover_learning(self) -> bool:
+        return self.get("MOT_HOVER_LEARN") > 0
 
     @property
     def thrust_expo(self) -> float:
