@@ -196,3 +196,12 @@ def test_mot_thst_hover_stays_stale_unless_learning_is_on():
     _run(fw, 30.0)
     learned = fw.params.hover_throttle_reported
     assert abs(learned - quad.hover_throttle) < 0.1 * abs(0.54 - quad.hover_throttle)  # ~95 % of the way in 3 TC
+
+
+def test_velocity_target_times_out_after_guid_timeout():
+    fw, quad, _ = _vehicle()
+    fw.position_target(0b110111000111, 1, (0, 0, 0), (1.0, 0.0, 0.0), (0, 0, 0), 0.0, 0.0)  # velocity only
+    _run(fw, 2.5)
+    assert quad.truth.velocity_ned[0] == pytest.approx(1.0, abs=0.05)
+    _run(fw, 3.5)  # GUID_TIMEOUT 3 s after the target: velocity target zeroed
+    assert abs(quad.truth.velocity_ned[0]) < 0.05 and fw.mode == Mode.GUIDED

@@ -578,7 +578,7 @@ class Firmware:
                 pos.yaw_rate = 0.0
             elif kind == "accel":
                 pos.velocity_ned = tuple(pos.velocity_ned[i] + pos.acceleration_ned[i] * dt for i in range(3))
-            self.target.move_at(_limit_velocity(pos.velocity_ned, p), 10.0 * p.wpnav_accel_m_s2, 10.0 * p.wpnav_accel_z_m_s2, dt)
+            self.target.move_at(_limit_velocity(pos.velocity_ned, p), p.wpnav_accel_m_s2, p.wpnav_accel_z_m_s2, dt)
         else:  # hold
             self.target.move_at((0.0, 0.0, 0.0), p.wpnav_accel_m_s2, p.wpnav_accel_z_m_s2, dt)
         if pos is not None and pos.yaw_rate and not timed_out:
