@@ -38,7 +38,7 @@ def _free_udp_port() -> int:
 
 
 class _HoverPeer(threading.Thread):
-    """A GUIDED, armed vehicle hovering 2 m up, streaming at ``rate_hz`` (vehicle time = wall)."""
+    """A GUIDED, armed vehicle hovering 2 m up, streaming at ``rate_hz`` (vehicle time = schedule)."""
 
     def __init__(self, port: int, rate_hz: float, samples: int):
         super().__init__(daemon=True, name="latency-peer")
@@ -63,7 +63,7 @@ class _HoverPeer(threading.Thread):
                 conn.mav.ekf_status_report_send(831, 0.1, 0.1, 0.1, 0.1, 0.0)
             if now >= next_tel:
                 next_tel += self.period
-                ms = int(round((now - t0) * 1000.0)) + 1000
+                ms = 1000 + int(round(k * self.period * 1000.0))  # the nominal schedule: unique per sample
                 x = 0.01 * np.sin(0.5 * k * self.period)
                 conn.mav.attitude_send(ms, 0.001, -0.002, 0.0, 0.0, 0.0, 0.0)
                 self.sent[ms] = time.perf_counter()
