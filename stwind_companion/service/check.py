@@ -39,6 +39,7 @@ import tempfile
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
+from stwind_companion.app.runner import POLL_S
 from stwind_companion.app.supervisor import CAPACITY_MARGIN
 from stwind_companion.config import ConfigError, load_config
 from stwind_companion.frames import GRAVITY_M_S2
@@ -53,9 +54,6 @@ LIBRARIES = ("stwind-companion", "pymavlink", "numpy", "PyYAML", "fastcrc", "lxm
 EKF_BAD_FLAGS = 128 | 1024 | 32768
 """CONST_POS_MODE, UNINITIALIZED (autotest wait_ekf_happy) and GPS_GLITCHING (reference 5)."""
 FS_EKF_THRESH_DEFAULT = 0.8
-MAVLINK_IFLAG_SIGNED = 0x01
-MAVLINK2_MAGIC = 0xFD
-POLL_S = 0.05
 
 
 @dataclass
@@ -118,9 +116,9 @@ class _Traffic:
     def __call__(self, msg) -> None:
         self.total += 1
         buf = msg.get_msgbuf()
-        if buf and buf[0] != MAVLINK2_MAGIC:
+        if buf and buf[0] != mavutil.mavlink.PROTOCOL_MARKER_V2:
             self.mavlink1 += 1
-        elif msg.get_header().incompat_flags & MAVLINK_IFLAG_SIGNED:
+        elif msg.get_header().incompat_flags & mavutil.mavlink.MAVLINK_IFLAG_SIGNED:
             self.signed += 1
         kind = msg.get_type()
         if kind == "EKF_STATUS_REPORT":

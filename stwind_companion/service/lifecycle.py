@@ -37,6 +37,7 @@ import signal
 from contextlib import contextmanager
 from dataclasses import dataclass
 
+from stwind_companion.app.runner import POLL_S
 from stwind_companion.app.supervisor import FlightState
 from stwind_companion.mavlink import MODE_LAND, Transaction, TxStatus, mode_name
 from stwind_companion.service.notify import Notifier
@@ -52,9 +53,6 @@ MAV_STATE_ACTIVE = 4
 IN_CONTROL_STATES = (FlightState.ENGAGING, FlightState.TAKEOFF, FlightState.TRACKING, FlightState.LANDING,
                      FlightState.LINK_LOST)
 """Supervisor states in which the companion (not the pilot) is responsible for the vehicle."""
-
-POLL_S = 0.05
-"""Longest wait for one message while a restart policy is confirmed (as the flight loop)."""
 
 STOP_SIGNALS = (signal.SIGTERM, signal.SIGINT)
 
