@@ -80,8 +80,5 @@ class ThrustScale:
         """One sample; ``requested_unscaled_n`` is the last setpoint's thrust under the
         reported hover throttle alone, None when the companion was not commanding."""
         dt = dt_s if dt_s is not None and 0.0 < dt_s <= MAX_GAP_S else 0.0
-        # Thrust 0 keeps the estimator's velocity history current without learning from
-        # a step whose thrust the companion did not set (the estimator skips it).
-        thrust = requested_unscaled_n if requested_unscaled_n is not None else 0.0
-        self.mapping.scale = self.estimator.update(state.velocity_ned[2], thrust, state.roll, state.pitch, dt)
+        self.mapping.scale = self.estimator.update(state.velocity_ned[2], requested_unscaled_n, state.roll, state.pitch, dt)
         return self.mapping.scale

@@ -78,18 +78,24 @@ class ThrustScaleEstimator:
         self._den = 0.0
         self._vz_prev: float | None = None
 
-    def update(self, vz_m_s: float, thrust_commanded_n: float, roll: float, pitch: float, dt: float) -> float:
-        """One sample: measured NED vz now, the thrust commanded over the last step."""
+    def update(self, vz_m_s: float, thrust_nominal_n: float | None, roll: float, pitch: float, dt: float) -> float:
+        """One sample: measured NED vz now and the thrust requested over the last step.
+
+        ``thrust_nominal_n`` is what the value sent means under the ASSUMED T_max (scale
+        1, i.e. :meth:`ThrustMapping.from_normalized` with ``scale`` = 1), so the ratio
+        learned is the absolute correction; ``None`` (nothing requested, e.g. the
+        autopilot flying) only keeps the velocity history current.
+        """
         vz_prev, self._vz_prev = self._vz_prev, vz_m_s
-        if vz_prev is None or dt <= 0.0:
+        if vz_prev is None or dt <= 0.0 or thrust_nominal_n is None:
             return self.scale
         a_z = (vz_m_s - vz_prev) / dt
         tilt_c = math.cos(roll) * math.cos(pitch)
-        if abs(a_z) > self.max_accel_m_s2 or thrust_commanded_n * tilt_c < 0.3 * self.mass_kg * GRAVITY_M_S2:
+        if abs(a_z) > self.max_accel_m_s2 or thrust_nominal_n * tilt_c < 0.3 * self.mass_kg * GRAVITY_M_S2:
             return self.scale
         alpha = min(1.0, dt / self.time_constant_s)
         self._num += alpha * (self.mass_kg * (GRAVITY_M_S2 - a_z) - self._num)
-        self._den += alpha * (thrust_commanded_n * tilt_c - self._den)
+        self._den += alpha * (thrust_nominal_n * tilt_c - self._den)
         if self._den > 0.0:
             lo, hi = 1.0 - self.max_correction, 1.0 + self.max_correction
             self.scale = min(hi, max(lo, self._num / self._den))
