@@ -29,6 +29,13 @@ from stwind_companion.service.notify import STATUS_MAX_CHARS
 from test_service_notify import NotifyListener
 
 MODES = {"LAND": 9, "BRAKE": 17, "LOITER": 5, "GUIDED": 4}
+MDWE_RUN = """
+import ctypes, runpy, sys
+# What the unit's MemoryDenyWriteExecute=yes enforces: prctl(PR_SET_MDWE, REFUSE_EXEC_GAIN), Linux >= 6.3.
+if ctypes.CDLL(None, use_errno=True).prctl(65, 1, 0, 0, 0) != 0:
+    sys.exit("PR_SET_MDWE failed: errno %d" % ctypes.get_errno())
+runpy.run_module("stwind_companion.cli", run_name="__main__", alter_sys=True)
+"""
 EXPECTED_STATES = ["WAITING_HEALTHY", "ENGAGING", "TAKEOFF", "TRACKING", "LANDING", "DONE"]
 
 
@@ -119,8 +126,18 @@ def test_notifications_in_order_and_watchdog_pings_while_flying(tmp_path):
     assert run.summary["outcome"]["landed_disarmed"]
 
 
+def hardened_companion() -> list[str]:
+    """``stwind-companion`` with writable+executable memory refused, where the kernel can."""
+    probe = subprocess.run([sys.executable, "-c", MDWE_RUN, "--version"], capture_output=True, text=True, timeout=60)
+    if probe.returncode == 0:
+        return [sys.executable, "-c", MDWE_RUN]
+    print(f"\nMemoryDenyWriteExecute not emulated here ({probe.stderr.strip()[-200:]}): plain process")
+    return [sys.executable, "-m", "stwind_companion.cli"]
+
+
 def test_sigterm_mid_flight_requests_land_confirms_it_and_exits_0(tmp_path):
-    """``stwind-companion run`` in a subprocess, as systemd starts it; SIGTERM while TRACKING."""
+    """``stwind-companion run`` in a subprocess, as systemd starts it (NOTIFY_SOCKET, WATCHDOG_USEC,
+    and MemoryDenyWriteExecute's restriction where the kernel has it); SIGTERM while TRACKING."""
     companion = companion_overrides(mission={"hover": {"duration_s": 120.0}}, logging={"log_dir": str(tmp_path / "logs")})
     cfg_file = tmp_path / "config.yaml"
     cfg_file.write_text(yaml.safe_dump(companion))
@@ -128,7 +145,7 @@ def test_sigterm_mid_flight_requests_land_confirms_it_and_exits_0(tmp_path):
     listener, address = NotifyListener.abstract()
     fa = FakeAutopilot(config, ["udpin:127.0.0.1:0"], lockstep=True).start()
     env = dict(os.environ, NOTIFY_SOCKET=address, WATCHDOG_USEC="5000000")
-    proc = subprocess.Popen([sys.executable, "-m", "stwind_companion.cli", "run", "--connect", f"udpout:127.0.0.1:{fa.port}",
+    proc = subprocess.Popen([*hardened_companion(), "run", "--connect", f"udpout:127.0.0.1:{fa.port}",
                              "--config", str(cfg_file)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
     try:
         assert listener.wait_for("STATUS=TRACKING", 60.0), listener.non_watchdog()
