@@ -681,9 +681,9 @@ def _check_consistency(cfg: Config, origins: dict[str, str]) -> None:
             fail(f"controller.adaptive_sta.{axis}.alpha_initial", "must lie within [alpha_min, alpha_max]")
     if cfg.sim.physics_rate_hz < cfg.controller.rate_hz:
         fail("sim.physics_rate_hz", "must be at least controller.rate_hz")
-
     if cfg.sim.telemetry_rate_hz > cfg.sim.physics_rate_hz:
         fail("sim.telemetry_rate_hz", "must not exceed sim.physics_rate_hz (estimates are made on physics steps)")
+
 
 def load_config(path: str | Path | None = None, overrides: dict | None = None) -> Config:
     """Load ``default.yaml``, then the user file ``path`` and a dict of overrides on top.

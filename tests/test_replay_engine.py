@@ -142,7 +142,7 @@ def test_vfr_hud_throttle_undoes_the_truncation():
 def test_alarm_thresholds_scaling():
     def scaled(mode, params):
         cfg = replace_in(CONFIG, "replay.threshold_scaling", mode)
-        return alarm_thresholds(cfg, 3.0, params, warnings := [])
+        return alarm_thresholds(cfg, 3.0, params, [])
 
     a = CONFIG.alarm
     none = scaled("none", {})

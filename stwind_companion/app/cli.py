@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import json
 import logging
-import sys
 
 from stwind_companion.cli import CommandError
 from stwind_companion.config import CONTROLLER_NAMES, load_config, replace_in

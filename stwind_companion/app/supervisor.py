@@ -52,7 +52,7 @@ from stwind_companion.control.types import Reference
 from stwind_companion.frames import euler_from_quaternion, tilt_angle
 from stwind_companion.mavlink.commands import TxStatus
 from stwind_companion.mavlink.setpoint import SetpointEncoder, SetpointError
-from stwind_companion.mavlink.telemetry import MODE_GUIDED, MODE_LAND, mode_name
+from stwind_companion.mavlink.telemetry import MODE_GUIDED, MODE_LAND
 from stwind_companion.mavlink.vehicle import land_capacity_n
 
 log = logging.getLogger(__name__)
