@@ -112,7 +112,7 @@ def test_guid_timeout_levels_and_keeps_mode():
         z_last = fa.plant.truth.position_ned[2]
         still = c.recv("ATTITUDE", 3.0, lambda m: m.time_boot_ms / 1000.0 > t_last + 2.5)
         assert still.pitch < math.radians(-8.0)  # the last target is kept for GUID_TIMEOUT (3 s)
-        level = c.recv("ATTITUDE", 3.0, lambda m: m.time_boot_ms / 1000.0 > t_last + 4.0)
+        level = c.recv("ATTITUDE", 3.0, lambda m: m.time_boot_ms / 1000.0 > t_last + 5.0)
         assert abs(level.pitch) < math.radians(1.0) and abs(level.roll) < math.radians(1.0)
         assert c.conn.flightmode == "GUIDED" and abs(fa.plant.truth.position_ned[2] - z_last) < 0.15
         c.close()

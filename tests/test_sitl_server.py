@@ -295,7 +295,10 @@ def test_fuzz_random_bytes_and_nonsense_messages_never_stop_it():
         assert stats["bad_data"] > 100 and stats["received"] > 100
         # Still answering: restore the default heartbeat rate (a nonsense message may
         # have stopped it, as it would on ArduCopter), read a parameter, see a heartbeat.
-        c.mav.request_data_stream_send(1, 1, mavlink.MAV_DATA_STREAM_ALL, 0, 0)  # stop what the nonsense started
+        # Stop every stream the nonsense may have started (a flood would overflow the
+        # client's UDP buffer), fire and forget, as a ground station cleaning up would.
+        for msg_id in fa.telemetry.builders:
+            c.mav.command_long_send(1, 1, mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, 0, msg_id, -1 if msg_id else 0, 0, 0, 0, 0, 0)
         drain_end = time.monotonic() + 1.0
         while time.monotonic() < drain_end and c.recv(timeout_s=0.05) is not None:
             pass
@@ -314,8 +317,8 @@ def test_fault_injection_drop_cut_latency_corrupt():
     with FakeAutopilot(fast_config(), ["udpin:127.0.0.1:0"], speedup=20.0) as fa:
         c = Client(fa.port)
         assert c.set_rate(mavlink.MAVLINK_MSG_ID_ATTITUDE, 50) == mavlink.MAV_RESULT_ACCEPTED
-        fa.call(lambda: setattr(fa.faults, "drop_out_fraction", 0.5))
-        first = c.recv("ATTITUDE", 2.0)
+        t_set = fa.call(lambda: (setattr(fa.faults, "drop_out_fraction", 0.5), fa.firmware.time_boot_s)[1])
+        first = c.recv("ATTITUDE", 2.0, lambda m: _sim_s(m) > t_set)
         n, last = 0, first
         while _sim_s(last) - _sim_s(first) < 4.0:
             last = c.recv("ATTITUDE", 2.0)
@@ -323,12 +326,11 @@ def test_fault_injection_drop_cut_latency_corrupt():
         assert 0.35 < n / 200.0 < 0.65  # half of 50 Hz x 4 s lost
         fa.call(lambda: setattr(fa.faults, "drop_out_fraction", 0.0))
         # A 2 s cut: no ATTITUDE stamped inside the window arrives.
-        start = fa.firmware.time_boot_s + 0.5
-        fa.call(lambda: fa.faults.cut_link(start, 2.0))
+        start = fa.call(lambda: (fa.faults.cut_link(fa.firmware.time_boot_s + 0.5, 2.0), fa.faults.cut_start_s)[1])
         stamps = []
         while not stamps or stamps[-1] < start + 3.0:
             stamps.append(_sim_s(c.recv("ATTITUDE", 2.0)))
-        assert not [t for t in stamps if start + 0.02 < t < start + 2.0]
+        assert not [t for t in stamps if start + 0.005 < t < start + 1.995]  # stamps are rounded to 1 ms
         assert [t for t in stamps if t >= start + 2.0]
         # Latency 0.5 s of sim time each way: an ACK takes at least 1 s of sim time.
         fa.call(lambda: setattr(fa.faults, "latency_s", 0.5))
@@ -348,6 +350,7 @@ def test_ekf_unhealthy_spell_triggers_failsafe_land_and_gps_glitch_flag():
     with FakeAutopilot(fast_config(), ["udpin:127.0.0.1:0"], speedup=20.0, airborne=True) as fa:
         c = Client(fa.port)
         c.set_rate(mavlink.MAVLINK_MSG_ID_EKF_STATUS_REPORT, 10)
+        c.set_rate(mavlink.MAVLINK_MSG_ID_ATTITUDE, 20)  # timestamps for c.last_time_boot_s
         fa.call(lambda: fa.firmware.inject_gps_glitch(1.0, (3.0, 0.0, 0.0)))
         report = c.recv("EKF_STATUS_REPORT", 2.0, lambda m: m.flags & mavlink.EKF_GPS_GLITCHING)
         assert report is not None
@@ -358,7 +361,7 @@ def test_ekf_unhealthy_spell_triggers_failsafe_land_and_gps_glitch_flag():
         assert c.recv("STATUSTEXT", 5.0, lambda m: m.text == "EKF Failsafe: changed to LAND Mode") is not None
         hb = c.wait_heartbeat(lambda m: m.custom_mode == 9)
         assert hb is not None and hb.system_status == mavlink.MAV_STATE_CRITICAL
-        assert 1.0 <= fa.firmware.time_boot_s - t0 < 3.0
+        assert 1.0 <= c.last_time_boot_s - t0 < 2.2  # failsafe after 1 s, seen at the next 1 Hz heartbeat
         c.close()
 
 
