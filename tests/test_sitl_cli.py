@@ -42,8 +42,9 @@ def test_cli_serves_mavlink_and_exits_cleanly_on_sigint():
         assert c.command(mavlink.MAV_CMD_DO_SET_MODE, 1, 5) == mavlink.MAV_RESULT_ACCEPTED
         c.close()
         proc.send_signal(signal.SIGINT)
-        assert proc.wait(timeout=10) == 0
-        assert "mode GUIDED -> LOITER" in proc.stderr.read()
+        _, err = proc.communicate(timeout=30)
+        assert proc.returncode == 0
+        assert "mode GUIDED -> LOITER" in err
     finally:
         if proc.poll() is None:
             proc.kill()

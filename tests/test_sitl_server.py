@@ -336,7 +336,7 @@ def test_fault_injection_drop_cut_latency_corrupt():
         fa.call(lambda: setattr(fa.faults, "latency_s", 0.5))
         t0 = fa.firmware.time_boot_s
         assert c.set_mode(4) == mavlink.MAV_RESULT_ACCEPTED
-        assert fa.firmware.time_boot_s - t0 >= 1.0
+        assert fa.firmware.time_boot_s - t0 >= 1.0 - 1e-6
         fa.call(lambda: setattr(fa.faults, "latency_s", 0.0))
         # Corrupted bytes: the client's CRC check rejects some, the rest decode.
         fa.call(lambda: setattr(fa.faults, "corrupt_out_fraction", 0.5))

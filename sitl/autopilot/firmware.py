@@ -58,6 +58,8 @@ LAND_ACCEL_FILTER_HZ = 1.0
 """LAND_DETECTOR_ACCEL_LPF_CUTOFF (land_detector.cpp)."""
 ARRIVED_M = 0.1
 """A shaped leg (take-off, RTL climb / return) is complete within this distance."""
+BRAKE_DECEL_M_S2 = 7.5
+"""mode_brake.cpp BRAKE_MODE_DECEL_RATE (750 cm/s^2)."""
 SHAPING_POS_P = 2.0
 """Gain of the target shaping's sqrt controller (1/s). ArduCopter's kinematic shaping
 ends a move on its acceleration limit rather than on an exponential tail: the real
@@ -109,7 +111,6 @@ class Firmware:
         ap = config.autopilot
         self.plant = plant
         self.params = AutopilotParameters(config, wind_params)
-        self.loop_rate_hz = ap.loop_rate_hz
         self.loop_period_s = 1.0 / ap.loop_rate_hz
         self.ekf = EkfTimeline(ap.boot, ap.faults, skip_boot=airborne)
         self._t0 = plant.time_s
@@ -156,7 +157,7 @@ class Firmware:
             self._arm_time_s = -math.inf
             self._spool = 1.0
             self.mode = Mode.GUIDED
-            self._enter_hold(state, brake_accel=self.params.wpnav_accel_m_s2)
+            self._enter_hold(state)
 
     # --- time and state ---------------------------------------------------------------
 
@@ -383,7 +384,7 @@ class Firmware:
             self._guided_kind = "angle"
             self._reset_altitude_target()
         else:
-            self._enter_hold(state, brake_accel=self.params.wpnav_accel_m_s2)
+            self._enter_hold(state)
 
     def inject_ekf_unhealthy(self, duration_s: float) -> None:
         self.ekf.start_unhealthy_spell(self.time_boot_s, duration_s)
@@ -422,13 +423,13 @@ class Firmware:
         self._update_land_detector(state, throttle_out, tilt, dt)
         if self.params.hover_learning and self.armed and not self.land_complete and self._hover_conditions(state):
             self.params.learn_hover_throttle(throttle_out, dt)
-        self._check_auto_disarm(t, throttle_in, dt)
+        self._check_auto_disarm(t, dt)
         self.plant.set_attitude_target(q, throttle_out, body_rates=rates if any(rates) else None)
         self.plant.advance(dt)
 
     def _run_mode(self, state: VehicleState, dt: float):
         """Dispatch to the mode; returns (q, body_rates, throttle_in, target tilt, boost)."""
-        if not self.armed or (self.land_complete and not self._demand_takeoff(state)):
+        if not self.armed or (self.land_complete and not self._demand_takeoff()):
             self._ground_idle(state)
             return self._level(state), (0.0, 0.0, 0.0), 0.0, 0.0, False
         mode = self.mode
@@ -442,14 +443,14 @@ class Firmware:
         if mode == Mode.GUIDED:
             return self._run_guided_position(state, dt)
         if mode in (Mode.LOITER, Mode.BRAKE):
-            accel = self.params.wpnav_accel_m_s2
-            self.target.move_at((0.0, 0.0, 0.0), accel if mode == Mode.LOITER else 2.0 * accel, self.params.wpnav_accel_z_m_s2, dt)
+            accel = self.params.wpnav_accel_m_s2 if mode == Mode.LOITER else BRAKE_DECEL_M_S2
+            self.target.move_at((0.0, 0.0, 0.0), accel, self.params.wpnav_accel_z_m_s2, dt)
             return self._fly_position(state, self.target.reference(self._yaw_hold), dt)
         if mode == Mode.RTL:
             return self._run_rtl(state, dt)
         return self._run_land(state, dt)
 
-    def _demand_takeoff(self, state: VehicleState) -> bool:
+    def _demand_takeoff(self) -> bool:
         """On the ground: does the mode ask to leave it (take-off / positive demand)?"""
         if self.mode == Mode.GUIDED and self._guided_kind == "takeoff":
             return True
@@ -633,7 +634,7 @@ class Firmware:
         self._pos = None
         self._land_xy_hold = self.position_ok
         if mode == Mode.GUIDED:
-            self._enter_hold(state, brake_accel=self.params.wpnav_accel_m_s2)
+            self._enter_hold(state)
         elif mode == Mode.GUIDED_NOGPS:
             self._guided_kind = "angle"
             self._reset_altitude_target()
@@ -645,7 +646,7 @@ class Firmware:
         else:
             self._reset_altitude_target()
 
-    def _enter_hold(self, state: VehicleState, brake_accel: float) -> None:
+    def _enter_hold(self, state: VehicleState) -> None:
         """GUIDED's zero-velocity hold (``init(true)``): brake to a stop and stay."""
         self._guided_kind = "hold"
         self._pos = None
@@ -694,7 +695,7 @@ class Firmware:
         else:
             self._land_count_s = 0.0
 
-    def _check_auto_disarm(self, t: float, throttle_in: float, dt: float) -> None:
+    def _check_auto_disarm(self, t: float, dt: float) -> None:
         if not self.armed or not self.land_complete:
             self._disarm_timer_s = 0.0
             return
