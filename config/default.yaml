@@ -30,25 +30,40 @@ controller:
     k2: 4.5                         # m/s^3, integral gain (paper K2z')
     # sat(s/eps) in place of sgn in both STA terms: at 50 Hz the sgn form chatters the
     # thrust (SPEC 4.1; on the real firmware the sgn integral swung throttle 0.29-0.40).
-    sat_eps_m_s: 0.05               # m/s
+    # eps is sized to the noise on s = e_v + lambda e_p (~0.03-0.05 m/s with the sim's
+    # default noise): paper-circle 5 N with noise, eps 0.05 -> 0.2 cuts the thrust
+    # chatter from 1.2 to 0.3 N std and, since the thrust enters the observer's known
+    # input, the force-estimate error from 0.19 to 0.08 N; noise off it costs nothing.
+    sat_eps_m_s: 0.2                # m/s
 
   horizontal:                       # SPEC 4.2, paper eqs. 38-50
     # Tuned, not the paper's (config/paper.yaml has Table II): the paper's Kp=1, K1=0.5,
-    # K2=0.25 leave metres of lag on the 5 N ramp. Kp=3 and K1=2 make the sliding
-    # surface converge in ~0.5 s, still well inside ArduCopter's attitude bandwidth
-    # (90 % of a step in ~0.37 s), so no oscillation through the attitude lag.
+    # K2=0.25 leave metres of lag on the 5 N ramp. Tuned on paper-circle 5 N in the
+    # in-process sim (ArduCopter-like attitude loop, 90 % of a step in ~0.3 s), noise off
+    # / on: Kp 2-4 x K1 1-3 all fly, with MSE 0.0006-0.002 m^2; Kp=4 with K1=3 starts
+    # to limit-cycle through the attitude lag (steady 1.9 cm, 8.7 cm with noise). Kp=3,
+    # K1=2 sits in the middle of the flat region (MSE 0.0008/0.0001, steady 0.3 cm; with
+    # noise 0.0016/0.0012, steady 5.3 cm, most of it the simulated GPS wander), one step
+    # of margin from the limit cycle in both gains.
     kp: 3.0                         # 1/s, position gain of v_ref = v_r - Kp (p - p_r)
     k1: 2.0                         # K1 of -K1 |sigma|^(2/3) sgn(sigma)
     k2: 0.25                        # K2 of -K2 INT |sigma|^(1/3) sgn(sigma)
     # sat(sigma/eps) in the law: removes the mm-cm limit cycle of the |sigma|^(2/3) term
-    # against the attitude lag (SPEC 4.2, paper eq. 54).
-    sat_eps_m_s: 0.03               # m/s
+    # against the attitude lag (SPEC 4.2, paper eq. 54). 0.03 m/s is enough noise-free;
+    # 0.1 m/s keeps the velocity/position noise (sigma noise ~0.04 m/s) inside the
+    # boundary layer: steady RMSE noise-off 0.12 -> 0.32 cm, roll-command chatter with
+    # noise 3.3 -> 1.8 deg std on paper-circle 5 N.
+    sat_eps_m_s: 0.1                # m/s
 
   observer:                         # SPEC 4.2 super-twisting wind-force observer
     # a_k = lambda_k L^(1/(3-k)), lambda = (3, 1.5, 1.1), L = 3 m/s^4 (bound on |b''|):
     # a0 = 3 L^(1/3), a1 = 1.5 L^(1/2), a2 = 1.1 L. The paper's Table III (a2 = 0.05,
     # L ~ 0.05) lags seconds behind a 5 N wind ramped in over 2 s (b' ~ 2.4 m/s^3).
-    # L = 3 tracks that ramp; larger L buys little and chatters more under noise.
+    # Measured on paper-circle 5 N (noise off / on), force-estimate RMS error after 15 s
+    # and MSE y: L 0.3 -> 0.004 / 0.15 N, MSE y 0.0059 (lags the ramp by 1.2 s);
+    # L 1 -> 0.003 / 0.17 N, 0.0009; L 3 -> 0.003 / 0.19 N, 0.00005; L 10 -> 0.007 /
+    # 0.32 N; L 30 -> 0.019 / 1.5 N (chatters under noise). L = 3 tracks the ramp and
+    # keeps the noise in the estimate low; larger L buys nothing but noise.
     gains_x: [4.327, 2.598, 3.3]
     gains_y: [4.327, 2.598, 3.3]
     deadband_n: 0.05                # N, |F_hat_i| below this is not fed to the law (paper V.B)
