@@ -59,11 +59,12 @@ controller:
     # a_k = lambda_k L^(1/(3-k)), lambda = (3, 1.5, 1.1), L = 3 m/s^4 (bound on |b''|):
     # a0 = 3 L^(1/3), a1 = 1.5 L^(1/2), a2 = 1.1 L. The paper's Table III (a2 = 0.05,
     # L ~ 0.05) lags seconds behind a 5 N wind ramped in over 2 s (b' ~ 2.4 m/s^3).
-    # Measured on paper-circle 5 N (noise off / on), force-estimate RMS error after 15 s
-    # and MSE y: L 0.3 -> 0.004 / 0.15 N, MSE y 0.0059 (lags the ramp by 1.2 s);
-    # L 1 -> 0.003 / 0.17 N, 0.0009; L 3 -> 0.003 / 0.19 N, 0.00005; L 10 -> 0.007 /
-    # 0.32 N; L 30 -> 0.019 / 1.5 N (chatters under noise). L = 3 tracks the ramp and
-    # keeps the noise in the estimate low; larger L buys nothing but noise.
+    # Measured on paper-circle 5 N (noise off / on), force-estimate RMS error after 15 s,
+    # and MSE y noise off: L 0.3 -> 0.000 / 0.04 N, MSE y 0.0059 (lags the ramp 1.2 s);
+    # L 1 -> 0.001 / 0.06 N, 0.0009; L 3 -> 0.002 / 0.08 N, 0.00008; L 10 -> 0.006 /
+    # 0.16 N, 0.00005; L 30 -> 0.019 / 0.65 N (chatters under noise). L = 3 follows the
+    # ramp within 0.1 s and keeps the noise in the estimate low (1.6 % of 5 N); larger L
+    # buys nothing but noise.
     gains_x: [4.327, 2.598, 3.3]
     gains_y: [4.327, 2.598, 3.3]
     deadband_n: 0.05                # N, |F_hat_i| below this is not fed to the law (paper V.B)
