@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from stwind_companion.app.flightlog import read_cycles
+from stwind_companion.figures import finish_map_axes, pyplot, save, threshold_lines
 
 
 def _summary(folder: Path) -> dict:
@@ -27,10 +28,7 @@ def _summary(folder: Path) -> dict:
 def plot_flight(folder: str | Path, out: str | Path | None = None, warn_force_n: float | None = None,
                 alarm_force_n: float | None = None) -> Path:
     """Write the flight's figure (default ``LOG_DIR/flight.png``); returns its path."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     folder = Path(folder)
     cols = read_cycles(folder)
@@ -51,12 +49,7 @@ def plot_flight(folder: str | Path, out: str | Path | None = None, warn_force_n:
     ax_xy.plot(a["y_m"], a["x_m"], color="0.7", lw=0.8, label="whole flight")
     ax_xy.plot(np.where(tracking, a["y_m"], np.nan), np.where(tracking, a["x_m"], np.nan), "C0", lw=1.2,
                label="tracking (companion in control)")
-    ax_xy.set_xlabel("y east (m)")
-    ax_xy.set_ylabel("x north (m)")
-    ax_xy.set_aspect("equal", adjustable="datalim")
-    ax_xy.grid(True, alpha=0.3)
-    ax_xy.legend(fontsize=8)
-    ax_xy.set_title("track vs reference (NED, map view)")
+    finish_map_axes(ax_xy)
 
     err = np.hypot(a["x_m"] - a["ref_x_m"], a["y_m"] - a["ref_y_m"])
     ax_e.plot(t, np.where(has_ref, err * 100.0, np.nan), "C0", lw=1.0, label="horizontal error")
@@ -78,9 +71,7 @@ def plot_flight(folder: str | Path, out: str | Path | None = None, warn_force_n:
     ax_f.plot(t, a["wind_fy_n"], "C1", lw=0.8, label="F_hat y")
     if np.isfinite(a["true_wind_fx_n"]).any():
         ax_f.plot(t, np.hypot(a["true_wind_fx_n"], a["true_wind_fy_n"]), "k:", lw=1.2, label="|F| true (simulator)")
-    for level, color, name in ((warn, "orange", "warning"), (alarm, "red", "alarm")):
-        if level is not None:
-            ax_f.axhline(level, color=color, lw=0.9, ls="-.", label=f"{name} {level:g} N")
+    threshold_lines(ax_f, warn, alarm)
     alarm_t = summary.get("outcome", {}).get("alarm_time_s")
     if alarm_t is not None and math.isfinite(alarm_t):
         ax_f.axvline(alarm_t, color="red", lw=0.8, label=f"alarm at {alarm_t:.1f} s")
@@ -92,8 +83,4 @@ def plot_flight(folder: str | Path, out: str | Path | None = None, warn_force_n:
     title = f"{summary.get('mission', '')} / {summary.get('controller', '')}: {folder.name}"
     fig.suptitle(title.strip(" /:"))
     fig.tight_layout()
-    path = Path(out) if out else folder / "flight.png"
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return save(fig, Path(out) if out else folder / "flight.png")

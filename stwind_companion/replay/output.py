@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
+from stwind_companion.figures import pyplot, save, threshold_lines
 from stwind_companion.frames import rad_to_deg, tilt_angle
 from stwind_companion.replay.engine import LEVEL_NAMES, ReplayResult
 
@@ -97,10 +98,7 @@ def format_text(summary: dict) -> str:
 
 def plot(result: ReplayResult, path: Path) -> Path:
     """Fig. 6 of the paper for a log: F_x, F_y (N, NED) with the thresholds, modes marked."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     r, th = result, result.thresholds
     fig, ax = plt.subplots(figsize=(11, 4.8))
@@ -111,8 +109,7 @@ def plot(result: ReplayResult, path: Path) -> Path:
     if r.true_force_n is not None:
         ax.plot(t, r.true_force_n[:, 0], "C0--", lw=0.8, label="F_x true")
         ax.plot(t, r.true_force_n[:, 1], "C1--", lw=0.8, label="F_y true")
-    for level, color, name in ((th.warn_force_n, "orange", "warning"), (th.alarm_force_n, "red", "alarm")):
-        ax.axhline(level, color=color, lw=0.9, ls="-.", label=f"{name} {level:.2f} N")
+    threshold_lines(ax, th.warn_force_n, th.alarm_force_n)
     # on the ground the estimate measures the ground's reaction: grey those stretches out
     ax.fill_between(t, 0, 1, where=~r.flying, color="0.85", alpha=0.5, transform=ax.get_xaxis_transform(), label="not flying")
     for level, color in ((1, "orange"), (2, "red")):
@@ -132,7 +129,4 @@ def plot(result: ReplayResult, path: Path) -> Path:
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=8, loc="lower left", ncol=3)
     fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return save(fig, path)

@@ -6,23 +6,17 @@ from __future__ import annotations
 from pathlib import Path
 
 
+from stwind_companion.figures import finish_map_axes, pyplot, save, threshold_lines
+
+
 def plot_runs(runs, path: str | Path, title: str, alarm=None) -> Path:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = pyplot()
     fig, (ax_xy, ax_f) = plt.subplots(1, 2, figsize=(13, 5.5))
     ref = runs[0].reference_ned
     ax_xy.plot(ref[:, 1], ref[:, 0], "k--", lw=1.2, label="reference")
     for run in runs:
         ax_xy.plot(run.position_ned[:, 1], run.position_ned[:, 0], lw=1.0, label=run.controller)
-    ax_xy.set_xlabel("y east (m)")
-    ax_xy.set_ylabel("x north (m)")
-    ax_xy.set_aspect("equal", adjustable="datalim")
-    ax_xy.grid(True, alpha=0.3)
-    ax_xy.legend(fontsize=8)
-    ax_xy.set_title("track vs reference (NED, map view)")
+    finish_map_axes(ax_xy)
 
     truth = runs[0]
     ax_f.plot(truth.time_s, truth.force_true_n[:, 0], "k:", lw=1.0, label="F_x true")
@@ -32,8 +26,7 @@ def plot_runs(runs, path: str | Path, title: str, alarm=None) -> Path:
             ax_f.plot(run.time_s, run.force_estimate_n[:, 0], lw=0.9, label=f"F_x est ({run.controller})")
             ax_f.plot(run.time_s, run.force_estimate_n[:, 1], lw=0.9, label=f"F_y est ({run.controller})")
     if alarm is not None:
-        for level, style in ((alarm.warn_force_n, "orange"), (alarm.alarm_force_n, "red")):
-            ax_f.axhline(level, color=style, lw=0.8, ls="-.")
+        threshold_lines(ax_f, alarm.warn_force_n, alarm.alarm_force_n)
     ax_f.set_xlabel("t (s)")
     ax_f.set_ylabel("wind force (N, NED)")
     ax_f.grid(True, alpha=0.3)
@@ -41,8 +34,4 @@ def plot_runs(runs, path: str | Path, title: str, alarm=None) -> Path:
     ax_f.set_title("estimated vs true wind force")
     fig.suptitle(title)
     fig.tight_layout()
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return save(fig, path)
