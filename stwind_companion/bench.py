@@ -34,10 +34,9 @@ def register(sub) -> None:
     p.set_defaults(func=main)
 
 
-SHARED_LOGS = Path(__file__).resolve().parents[2] / "shared" / "data" / "arducopter-sitl"
-
-
 def default_logs() -> list[Path]:
+    from stwind_companion.replay.bench import SHARED_LOGS
+
     return sorted(SHARED_LOGS.glob("*/00000001.BIN")) + sorted(SHARED_LOGS.glob("*/flight.tlog"))
 
 

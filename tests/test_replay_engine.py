@@ -18,9 +18,10 @@ from stwind_companion.replay.motors import MotorCurve, vfr_hud_throttle_out
 from stwind_companion.replay.output import CSV_COLUMNS, format_text, output_stem, plot, write_csv
 from stwind_companion.replay.series import Channel, StepSignal, clean_samples, resample
 from stwind_companion.replay.summary import summarize
+from stwind_companion.replay.bench import SHARED_LOGS
 
 CONFIG = load_config()
-DATA = Path(__file__).resolve().parents[2] / "shared" / "data" / "arducopter-sitl"
+DATA = SHARED_LOGS
 MASS = 1.5
 
 

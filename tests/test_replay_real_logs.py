@@ -6,7 +6,6 @@ steady wind force during the position hold is m g tan(tilt) to a few per cent.
 
 import json
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -16,8 +15,9 @@ from stwind_companion.config import load_config, replace_in
 from stwind_companion.frames import GRAVITY_M_S2, tilt_angle, wind_from_direction_to_force_direction
 from stwind_companion.replay import read_log, replay_flight, replay_log
 from stwind_companion.replay.summary import summarize
+from stwind_companion.replay.bench import SHARED_LOGS
 
-DATA = Path(__file__).resolve().parents[2] / "shared" / "data" / "arducopter-sitl"
+DATA = SHARED_LOGS
 MASS_KG = 3.0
 CONFIG = load_config()
 

@@ -14,6 +14,9 @@ import numpy as np
 
 from stwind_companion.replay import read_log, replay_flight
 
+SHARED_LOGS = Path(__file__).resolve().parents[3] / "shared" / "data" / "arducopter-sitl"
+"""Real ArduCopter SITL logs shipped beside the repository (``../shared``), when present."""
+
 
 def bench_replay(paths, config, mass_kg: float | None = None, repeats: int = 3) -> list[dict]:
     """Best-of-``repeats`` wall time to read and to replay each log, per minute of flight."""
