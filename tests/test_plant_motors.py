@@ -6,7 +6,7 @@ import dataclasses
 import math
 
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from stwind_companion.config import load_config
@@ -99,6 +99,7 @@ def test_authority_scale_is_arducopter_normalised_mixer():
 
 @settings(max_examples=200, deadline=None)
 @given(st.floats(0.0, 0.99), st.floats(0.0, 1.0))
+@example(expo=0.10278524561870567, fraction=1.0)  # once gave an actuator of 1 + 2e-16
 def test_thrust_curve_linearisation_inverts(expo, fraction):
     curve = ThrustCurve(expo)
     a = curve.actuator(fraction)

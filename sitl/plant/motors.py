@@ -86,7 +86,8 @@ class ThrustCurve:
         so it stays exact as e -> 0 (no cancellation; e = 0 gives a = f).
         """
         f = 0.0 if thrust_fraction < 0.0 else (1.0 if thrust_fraction > 1.0 else thrust_fraction)
-        return 2.0 * f / (self._one_minus_e + math.sqrt(self._sq_one_minus_e + self._four_e * f))
+        a = 2.0 * f / (self._one_minus_e + math.sqrt(self._sq_one_minus_e + self._four_e * f))
+        return a if a < 1.0 else 1.0  # rounding can give 1 + 2e-16 at full thrust
 
 
 @dataclass(frozen=True, slots=True)
