@@ -10,7 +10,6 @@ same plant code serves the MAVLink fake autopilot.
 from __future__ import annotations
 
 import logging
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -143,6 +142,3 @@ def run_scenario(
         alarm.alarm_time_s, alarm.warning_episodes, int(alarm.alarmed), landed,
     )
 
-
-def is_finite_run(run: RunLog) -> bool:
-    return bool(np.all(np.isfinite(run.position_ned)) and np.all(np.isfinite(run.command)) and math.isfinite(run.time_s[-1]))
