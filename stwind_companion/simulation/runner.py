@@ -59,15 +59,31 @@ def build_wind(spec: WindSpec, config, seed: int):
     """The plant's wind model for a scenario's :class:`WindSpec`."""
     from sitl.plant import wind
 
-    dx, dy = WIND_DIRECTION_NED
+    if spec.direction_deg is None:
+        dx, dy = WIND_DIRECTION_NED
+    else:
+        dx, dy = math.cos(math.radians(spec.direction_deg)), math.sin(math.radians(spec.direction_deg))
     if spec.kind == "force_ramp":
         force = (spec.magnitude_n * dx, spec.magnitude_n * dy, 0.0)
-        return wind.ForceWind(wind.RampForce(force, spec.start_s, spec.ramp_s))
+        profile = wind.RampForce(force, spec.start_s, spec.ramp_s)
+        if spec.gust_n:
+            peak = (spec.gust_n * dx, spec.gust_n * dy, 0.0)
+            if spec.gust_shape == "one-minus-cosine":
+                gust = wind.OneMinusCosineGust(peak, spec.gust_start_s, spec.gust_duration_s)
+            elif spec.gust_shape == "step":
+                end = spec.gust_start_s + spec.gust_duration_s
+                gust = wind.SumForce(wind.StepForce(peak, spec.gust_start_s), wind.StepForce((-peak[0], -peak[1], 0.0), end))
+            else:
+                raise ValueError(f"unknown gust shape {spec.gust_shape!r}")
+            profile = wind.SumForce(profile, gust)
+        return wind.ForceWind(profile)
+    if spec.gust_n:
+        raise ValueError("a gust is a force profile: it needs wind kind force_ramp")
     if spec.kind == "air":
         drag = wind.DragModel.from_config(config.sim.drag)
         speed = drag.wind_speed_for_force(spec.magnitude_n)
         # Dryden's W20 (wind at 20 ft) taken as the mean wind itself at these heights.
-        turbulence = wind.make_dryden(config, speed, seed) if spec.turbulence else None
+        turbulence = wind.make_dryden(config, speed * spec.turbulence_scale, seed) if spec.turbulence else None
         return wind.AirVelocityWind((speed * dx, speed * dy, 0.0), drag, turbulence)
     raise ValueError(f"unknown wind kind {spec.kind!r}")
 
@@ -80,8 +96,15 @@ def run_scenario(
     noise: bool | None = None,
     seed: int | None = None,
     duration_s: float | None = None,
+    plant_config=None,
+    throttle_scale: float = 1.0,
 ) -> RunLog:
-    """Fly ``scenario`` with the named controller; deterministic for a given seed."""
+    """Fly ``scenario`` with the named controller; deterministic for a given seed.
+
+    ``plant_config`` is the vehicle as it truly is when it differs from what the
+    controller is configured with (a mass error); ``throttle_scale`` multiplies the
+    throttle the plant receives, as a stale hover throttle in the thrust mapping does.
+    """
     from sitl.plant.quadrotor import SimulatedQuadrotor
 
     wind_n = scenario.default_wind_n if wind_n is None else wind_n
@@ -89,8 +112,9 @@ def run_scenario(
     seed = config.sim.seed if seed is None else seed
     duration = scenario.duration_s if duration_s is None else duration_s
     traj = scenario.make_trajectory()
+    plant_config = config if plant_config is None else plant_config
     quad = SimulatedQuadrotor(
-        config, build_wind(scenario.make_wind(wind_n), config, seed), noise=noise, seed=seed,
+        plant_config, build_wind(scenario.make_wind(wind_n), plant_config, seed), noise=noise, seed=seed,
         initial_position_ned=scenario.initial_position_ned,
     )
     ctl = make_controller(controller, config)
@@ -138,7 +162,7 @@ def run_scenario(
         if land_from is not None and truth.on_ground:
             landed = True
             break
-        quad.set_attitude_target(quaternion_from_euler(cmd.roll, cmd.pitch, cmd.yaw), cmd.thrust_n / quad.max_thrust_n)
+        quad.set_attitude_target(quaternion_from_euler(cmd.roll, cmd.pitch, cmd.yaw), throttle_scale * cmd.thrust_n / quad.max_thrust_n)
         quad.advance(period)
     m = k + 1
     return RunLog(

@@ -25,6 +25,13 @@ class WindSpec:
     ``kind``: ``force_ramp`` (force of ``magnitude_n`` along WIND_DIRECTION_NED, ramped
     0 -> full over ``ramp_s`` from ``start_s``) or ``air`` (mean air velocity giving
     ``magnitude_n`` of drag force at rest, plus Dryden turbulence).
+
+    The rest are the perturbations a robustness campaign sweeps (the named scenarios
+    leave them at their defaults): ``direction_deg``, where the force points, clockwise
+    from north (None: WIND_DIRECTION_NED); ``turbulence_scale``, Dryden's W20 as a
+    multiple of the mean wind speed (``air``); a gust of peak ``gust_n`` on top of a
+    ``force_ramp``, along the same direction, ``one-minus-cosine`` or a ``step`` pulse
+    from ``gust_start_s`` lasting ``gust_duration_s``.
     """
 
     kind: str
@@ -32,6 +39,12 @@ class WindSpec:
     start_s: float = 0.0
     ramp_s: float = 0.0
     turbulence: bool = False
+    direction_deg: float | None = None
+    turbulence_scale: float = 1.0
+    gust_n: float = 0.0
+    gust_shape: str = "one-minus-cosine"
+    gust_start_s: float = 0.0
+    gust_duration_s: float = 0.0
 
 
 @dataclass(frozen=True)
