@@ -4,6 +4,8 @@ flight (docs/method.md#latency). Against the fake autopilot's link latency fault
 
 from __future__ import annotations
 
+import re
+
 import pytest
 
 from test_app_e2e import Run, test_config
@@ -42,5 +44,33 @@ def test_a_slow_link_is_refused_before_engaging(tmp_path):
     run = Run(tmp_path, cfg, mission="hover", speedup=5.0, airborne=False)
     assert [s for s, _ in run.states] == ["WAITING_HEALTHY", "DONE"]
     assert not run.outcome.ok
-    assert "link latency 20" in run.outcome.reason and "not engaging" in run.outcome.reason
+    measured = re.search(r"link latency (\d+) ms above link.latency_max_s 150 ms: not engaging", run.outcome.reason)
+    # 200 ms of link plus the companion's own turnaround, scaled by the 5x speed-up
+    assert measured and 195 <= int(measured.group(1)) <= 260, run.outcome.reason
     assert run.autopilot.handler.setpoints == 0
+
+
+def test_a_stalled_uplink_lands_within_a_second(tmp_path):
+    """Telemetry keeps coming but nothing reaches the autopilot (a radio whose uplink
+    died): no TIMESYNC answer returns, the missing answers prove the latency above the
+    limit within a second of vehicle time and the companion lands; its LAND gets through
+    once the uplink is back."""
+    cfg = test_config(mission={"hover": {"duration_s": 30.0}}, link={"latency_max_s": 0.15})
+    marks = {}
+
+    def stall(run):
+        sup, faults = run.flight.supervisor, run.autopilot.faults
+        t = sup.vehicle_time_s
+        if "stalled_at_s" not in marks and sup.mission_start_s is not None and t > sup.mission_start_s + 5.0:
+            marks["stalled_at_s"] = t
+            faults.drop_in_fraction = 1.0
+        elif "stalled_at_s" in marks and faults.drop_in_fraction and t > marks["stalled_at_s"] + 3.0:
+            faults.drop_in_fraction = 0.0
+
+    run = Run(tmp_path, cfg, mission="hover", speedup=5.0, on_cycle=stall)
+    states = [s for s, _ in run.states]
+    assert states[:3] == ["WAITING_HEALTHY", "TRACKING", "LANDING"], run.states
+    assert run.states[2][1].startswith("link latency"), run.states
+    assert 0.15 < run.outcome.land_requested_time_s - marks["stalled_at_s"] < 1.2
+    assert run.outcome.land_confirmed_time_s is not None
+    assert run.flight.supervisor.decoder.latency.median_s < 0.1  # the answers never showed it

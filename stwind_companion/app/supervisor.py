@@ -77,6 +77,8 @@ CAPACITY_MARGIN = 0.75
 
 LATENCY_SAMPLES_NEEDED = 3
 """TIMESYNC answers before the loop latency counts as measured (engaging waits for them)."""
+OVERDUE_PROBE_PERIOD_S = 0.1
+"""TIMESYNC probe period (vehicle s) while an answer is overdue."""
 
 
 class FlightState(str, enum.Enum):
@@ -377,8 +379,8 @@ class Supervisor:
             self.ctl.latency_s = self.decoder.latency.median_s
         if self.state in FLYING_STATES:
             self._alarm(state.time_s, force)
-        if self.state is FlightState.TRACKING and self._latency_too_high():
-            self._begin_landing(f"link latency {self.decoder.latency.median_s * 1000:.0f} ms above "
+        if self.state is FlightState.TRACKING and self._latency_too_high(state.time_s):
+            self._begin_landing(f"link latency {self.decoder.latency.estimate_s(state.time_s) * 1000:.0f} ms above "
                                 f"link.latency_max_s {self.link_cfg.latency_max_s * 1000:.0f} ms")
 
         ref = None
@@ -395,7 +397,10 @@ class Supervisor:
                 self._begin_landing("mission complete")
             else:
                 ref = self._shifted(self._traj.reference(t_m))
-                setpoint = self._command(sample, ref)
+                # the laws act on the state predicted latency_s ahead, so on the
+                # reference there too (docs/method.md#latency); the log keeps ref at t
+                lead = self.ctl.latency_s
+                setpoint = self._command(sample, ref if lead <= 0.0 else self._shifted(self._traj.reference(t_m + lead)))
                 self._record(state, t_m, ref, force)
         if self.state is FlightState.LANDING:
             # Until the autopilot accepts LAND the companion keeps the vehicle where it is;
@@ -407,9 +412,17 @@ class Supervisor:
         elif self.state is FlightState.YIELDED:
             self._touchdown(sample)
         self._last_ref = ref
-        if state.time_s >= self._next_probe_t:  # quicker until the latency is known
-            known = len(self.decoder.latency.samples) >= LATENCY_SAMPLES_NEEDED
-            self._next_probe_t = state.time_s + (self.link_cfg.latency_probe_period_s if known else 0.0)
+        if state.time_s >= self._next_probe_t:
+            # quicker until the latency is known, and while an answer is overdue (a
+            # stalled uplink then shows in LoopLatency.overdue_s within ~0.1 s)
+            lat = self.decoder.latency
+            if len(lat.samples) < LATENCY_SAMPLES_NEEDED:
+                period = 0.0
+            elif lat.oldest_unanswered_s(state.time_s) > 0.5 * self.link_cfg.latency_max_s:
+                period = OVERDUE_PROBE_PERIOD_S
+            else:
+                period = self.link_cfg.latency_probe_period_s
+            self._next_probe_t = state.time_s + period
             self.vehicle.probe_latency()
         self._publish(state, force)
         self._row(sample, ref, setpoint, force)
@@ -484,15 +497,19 @@ class Supervisor:
             return False, f"EKF flags {flags if flags is not None else 'not received'} (need {self.sup.ekf_required_flags})"
         if len(self.decoder.latency.samples) < LATENCY_SAMPLES_NEEDED:
             return False, "measuring the link latency (TIMESYNC)"
-        if self._latency_too_high():
+        if self._latency_too_high(self.decoder.time_boot_s):
             return False, (f"link latency {self.decoder.latency.median_s * 1000:.0f} ms above link.latency_max_s "
                            f"{self.link_cfg.latency_max_s * 1000:.0f} ms: not engaging")
         return True, "healthy"
 
-    def _latency_too_high(self) -> bool:
-        """The median loop latency (at least 3 answers) above what the laws tolerate."""
+    def _latency_too_high(self, now_s: float | None) -> bool:
+        """The loop latency (the median of at least 3 answers, or more if answers are
+        overdue at sample time ``now_s``) above what the laws tolerate."""
         lat = self.decoder.latency
-        return len(lat.samples) >= LATENCY_SAMPLES_NEEDED and lat.median_s > self.link_cfg.latency_max_s
+        if len(lat.samples) < LATENCY_SAMPLES_NEEDED:
+            return False
+        estimate = lat.estimate_s(now_s) if now_s is not None else lat.median_s
+        return estimate > self.link_cfg.latency_max_s
 
     def _waiting(self, sample) -> None:
         healthy, why = self._healthy()

@@ -27,6 +27,7 @@ class LoopLatency:
         self._pending: collections.OrderedDict[int, float] = collections.OrderedDict()
         self._max_pending = max_pending
         self._tokens = itertools.count(TOKEN_BASE)
+        self._last_answered = TOKEN_BASE - 1
 
     def new_probe(self, sample_time_s: float) -> int:
         """A token (the TIMESYNC ts1 to send) for a probe after the sample stamped
@@ -44,6 +45,7 @@ class LoopLatency:
         sent_at = self._pending.pop(int(ts1), None)
         if sent_at is None:
             return None
+        self._last_answered = max(self._last_answered, int(ts1))
         latency = tc1_ns * 1e-9 - sent_at
         if latency < 0.0:
             return None  # answered before the sample's own stamp: not ours to trust
@@ -54,3 +56,24 @@ class LoopLatency:
     def median_s(self) -> float | None:
         """Median of the last answers; None before any."""
         return statistics.median(self.samples) if self.samples else None
+
+    def overdue_s(self, now_s: float) -> float:
+        """A lower bound on the latency (s) at sample time ``now_s`` from the answers still
+        missing: with two or more probes unanswered since the newest answer, the older of
+        them has waited ``now_s - sent`` already (an uplink that stalls while telemetry
+        still flows). One missing answer alone is a lost packet, not a stall: 0."""
+        waiting = [sent for token, sent in self._pending.items() if token > self._last_answered]
+        return now_s - waiting[0] if len(waiting) >= 2 else 0.0
+
+    def oldest_unanswered_s(self, now_s: float) -> float:
+        """How long (s) the oldest probe sent since the newest answer has waited; 0 if none."""
+        for token, sent in self._pending.items():
+            if token > self._last_answered:
+                return now_s - sent
+        return 0.0
+
+    def estimate_s(self, now_s: float) -> float | None:
+        """The latency to act on: the median of the answers, or what the missing answers
+        prove if that is more; None before any answer."""
+        median = self.median_s
+        return None if median is None else max(median, self.overdue_s(now_s))
