@@ -22,6 +22,7 @@ COMMANDS = (
     "stwind_companion.replay.cli",
     "stwind_companion.app.cli",
     "stwind_companion.service.cli",
+    "stwind_companion.campaign.cli",
 )
 
 
