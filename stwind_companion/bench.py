@@ -2,7 +2,8 @@
 
 - each controller's ``update()``: median and p99 in microseconds, on a state sequence
   from a real closed-loop run (so the laws take their real branches);
-- the in-process simulator's speed as a multiple of real time (paper-circle, 5 N);
+- the in-process simulator's speed as a multiple of real time (paper-circle, 5 N), and
+  the campaign engine's per core against it (with the ``campaign`` extra installed);
 - the companion's loop latency, telemetry received -> setpoint sent, over loopback
   (:func:`stwind_companion.app.latency.measure_loop_latency`);
 - ``replay`` speed in seconds per minute of flight, on the given logs (default: the
@@ -12,6 +13,7 @@
 
 from __future__ import annotations
 
+import importlib.util
 import json
 import logging
 import sys
@@ -104,6 +106,11 @@ def main(args) -> int:
     result = {"controllers": bench_controllers(config, args.samples)}
     log.info("timing the in-process simulator")
     result["simulator"] = bench_simulator(config)
+    if importlib.util.find_spec("dask") is not None:
+        from stwind_companion.campaign.bench import bench_campaign
+
+        log.info("timing the campaign engine on a LocalCluster")
+        result["campaign"] = bench_campaign(result["simulator"]["real_time_factor"])
     log.info("timing the loop latency over loopback (%d setpoints)", args.latency_samples)
     from stwind_companion.app.latency import measure_loop_latency
 
@@ -123,6 +130,10 @@ def main(args) -> int:
         print(f"{name:<22}{r['median_us']:>12.2f}{r['p99_us']:>12.2f}")
     s = result["simulator"]
     print(f"simulator: {s['sim_seconds']:.0f} s simulated in {s['wall_seconds']:.2f} s wall = {s['real_time_factor']:.1f}x real time")
+    if "campaign" in result:
+        c = result["campaign"]
+        print(f"campaign engine: {c['runs']} runs on {c['workers']} workers, {c['sim_s_per_wall_s_per_core']:.1f} simulated s per wall s "
+              f"per core ({c['sim_s_per_wall_s_per_core_with_startup']:.1f} with cluster start-up) = {c['ratio']:.2f}x the single run")
     for kind, r in result["loop_latency"].items():
         if isinstance(r, dict) and "median_us" in r:
             print(f"loop latency {kind:<11} median {r['median_us']:8.1f} us   p99 {r['p99_us']:8.1f} us")

@@ -60,13 +60,15 @@ def dask_client(scheduler: str | None, workers: int | None):
     """A Dask client: on ``scheduler`` if given, else on a LocalCluster of ``workers`` processes."""
     from dask.distributed import Client, LocalCluster
 
+    if not log.isEnabledFor(logging.DEBUG):  # the in-process scheduler's own INFO lines drown the progress
+        logging.getLogger("distributed").setLevel(logging.WARNING)
     if scheduler:
         with Client(scheduler) as client:
             yield client
         return
     n = workers or os.cpu_count() or 1
     with LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
-                      dashboard_address=None, worker_dashboard_address=None) as cluster, Client(cluster) as client:
+                      dashboard_address="127.0.0.1:0", worker_dashboard_address=None) as cluster, Client(cluster) as client:
         yield client
 
 
