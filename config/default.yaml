@@ -104,14 +104,12 @@ controller:
   # Telemetry-to-actuation delay the laws compensate (docs/method.md#latency): measured
   # (the loop latency link.* measures by TIMESYNC) or off. The laws then act on the state
   # predicted that far ahead through the commands already sent, the tilt following them
-  # with attitude_time_constant_s (ATC_INPUT_TC 0.15 s). On the real firmware (3 kg
-  # frame, paper circle, 5 m/s) with latency added by a relay, steady RMSE off / measured:
-  # 0 ms 1.44 / 1.08 cm; 50 ms 3.7 / 6.5 cm; 100 ms a limit cycle (thrust 3-54 N, tilt at
-  # 40 deg, 57 cm) / 11 cm; 200 ms 80 / 18 cm. Off by default: the fake autopilot does not
-  # yet reproduce what it does on the real one (steady 1.1 -> 1.7 cm there), so it is not
-  # held to the reference; link.latency_max_s keeps an uncompensated loop out of the
-  # limit cycle instead. Set measured (and raise latency_max_s to 0.15) for a slow link.
-  latency_compensation: "off"       # measured | off
+  # with attitude_time_constant_s (ATC_INPUT_TC 0.15 s), and on the reference as far
+  # ahead. On the real firmware (3 kg frame, paper circle, 5 m/s, speed-up 1) with round
+  # trip added by a relay, steady RMSE measured / off: 0 ms 1.46 cm; 50 ms 1.69 / 3.7 cm;
+  # 100 ms 1.90 cm / a limit cycle (thrust 3-54 N, tilt at 40 deg, 57 cm); 200 ms 2.17 /
+  # 80 cm. The fake autopilot (same frame): 50 ms 1.82, 100 ms 1.82, 200 ms 2.55 cm.
+  latency_compensation: "measured"  # measured | off
   attitude_time_constant_s: 0.15    # s
 
   engagement:                       # bumpless engagement (trajectory.Join)
@@ -369,9 +367,10 @@ link:                               # telemetry loss
   # Loop latency (telemetry stamp -> the autopilot has our message, vehicle time, by
   # TIMESYNC every latency_probe_period_s; docs/method.md#latency). Above latency_max_s
   # (median of the last answers) `check` FAILs, `run` refuses to engage, and in flight it
-  # lands. The real firmware's own loop measures 2-6 ms; uncompensated the laws fly 50 ms
-  # added at 3.7 cm and limit-cycle at 100 ms: the limit sits between.
-  latency_max_s: 0.08               # s
+  # lands. The real firmware's own loop measures 2-6 ms; compensated, the laws fly 200 ms
+  # added at 1.5x the direct link's error (controller.latency_compensation): the limit
+  # keeps a margin above that.
+  latency_max_s: 0.25               # s
   latency_probe_period_s: 1.0       # s
 
 supervisor:                         # state machine
