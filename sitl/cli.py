@@ -21,7 +21,8 @@ import signal
 import sys
 import threading
 
-from stwind_companion.config import ConfigError, load_config
+from sitl.config import load_sitl_config
+from stwind_companion.typedconfig import ConfigError
 
 logger = logging.getLogger(__name__)
 
@@ -55,7 +56,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="stwind-sitl", description="Fake ArduCopter autopilot over MAVLink 2 with quadrotor physics.")
     p.add_argument("--connect", action="append", required=True, metavar="URL",
                    help="pymavlink link: udpout:HOST:PORT, udpin:HOST:PORT, tcpin:HOST:PORT (repeatable)")
-    p.add_argument("--config", metavar="FILE", help="config file over config/default.yaml")
+    p.add_argument("--config", metavar="FILE", help="simulator config over sitl/defaults.yaml (e.g. a preset of config/vehicles/)")
     p.add_argument("--speedup", type=_positive, default=None, help="sim time per wall time (default 1; with --lockstep: unlimited)")
     p.add_argument("--lockstep", action="store_true", help="advance one control period per companion setpoint (or timeout)")
     p.add_argument("--wind-force", type=_non_negative, default=0.0, metavar="N", help="wind as a force, N (SIM_WIND_FORCE)")
@@ -77,7 +78,7 @@ def run(args: argparse.Namespace, stop: threading.Event) -> int:
     from sitl.autopilot.sim_wind import ParameterWind
     from sitl.server import FakeAutopilot, parse_signing_key
 
-    config = load_config(args.config)
+    config = load_sitl_config(args.config)
     seed = config.sim.seed if args.seed is None else args.seed
     wind = ParameterWind(config, args.wind_speed, args.wind_from_deg % 360.0, args.turbulence, args.wind_force, args.wind_dir_deg % 360.0, seed)
     key = parse_signing_key(args.signing_key) if args.signing_key is not None else None

@@ -11,11 +11,17 @@ un-land it.
 from __future__ import annotations
 
 import enum
+import logging
 import math
 from dataclasses import dataclass
 
+log = logging.getLogger(__name__)
+
 HYSTERESIS = 0.9
 """A warning episode ends below 90 % of the warning level (no flapping on noise)."""
+ANGLE_MAX_UNREAD_DEG = 30.0
+"""ANGLE_MAX assumed when the autopilot did not report it: ArduCopter's default, and
+the lower the angle the lower (the safer) capacity-relative levels are."""
 
 
 class AlarmLevel(enum.IntEnum):
@@ -45,9 +51,16 @@ class WindAlarm:
         self.reset()
 
     @classmethod
-    def from_config(cls, config) -> "WindAlarm":
+    def from_config(cls, config, autopilot_angle_max_rad: float | None) -> "WindAlarm":
+        """Levels for ``config.vehicle`` under an autopilot whose LAND leans up to
+        ``autopilot_angle_max_rad`` (ANGLE_MAX as read on connect; None: not read)."""
         a = config.alarm
-        return cls(a.warn_force_n, a.warn_hold_s, a.alarm_force_n, a.alarm_hold_s)
+        if autopilot_angle_max_rad is None:
+            autopilot_angle_max_rad = math.radians(ANGLE_MAX_UNREAD_DEG)
+            if a.relative:
+                log.warning("autopilot ANGLE_MAX unknown: wind-alarm levels set for %g deg", ANGLE_MAX_UNREAD_DEG)
+        warn, alarm = a.levels_n(config.vehicle.mass_kg, autopilot_angle_max_rad)
+        return cls(warn, a.warn_hold_s, alarm, a.alarm_hold_s)
 
     def reset(self) -> None:
         self.level = AlarmLevel.NONE

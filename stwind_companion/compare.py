@@ -77,7 +77,7 @@ RAMP_LAYERS = (
 config on top of ``COMPANION_3KG``)."""
 
 COMPANION_3KG = {
-    "vehicle": {"mass_kg": 3.0, "max_rotor_speed_rad_s": 845.0},
+    "vehicle": {"mass_kg": 3.0},
     "limits": {"thrust_min_n": 2.0, "thrust_max_n": 54.0},
     # above any case flown here: the circle is flown to the end at 9.2 m/s (14.4 N)
     "alarm": {"warn_force_n": 20.0, "alarm_force_n": 25.0},

@@ -1,41 +1,38 @@
-"""Typed, validated configuration, loaded once: one loader, clear errors.
+"""The companion's configuration: typed, validated, loaded once (the drone's config file).
 
 The single source of default values is ``config/default.yaml``; the dataclasses below
 carry no defaults, so a key missing there is an error rather than a silent fallback.
-A user file overrides any subset of keys on top of the defaults. Every error names the
-offending key (dotted path) and the file that supplied it, and is raised as
-:class:`ConfigError` (the CLI prints it without a traceback).
+A user file overrides any subset of keys on top of the defaults; the generic loader
+(:mod:`stwind_companion.typedconfig`, shared with the simulator's own config in
+``sitl.config``) names the offending key and file in every :class:`ConfigError`.
 
-Numeric bounds are declared next to each field with :func:`num`; units are in the field
-names (``_n``, ``_s``, ``_deg`` ...) or, where SI-obvious, in ``default.yaml``'s comments.
+The vehicle is described by what its owner knows (docs/method.md#vehicle-profile): the
+mass, optionally its max thrust or thrust-to-weight. What the autopilot knows (hover
+throttle, thrust curve, ANGLE_MAX) is read from it on connect; the thrust limits are
+fractions of the weight and of the max thrust, the wind-alarm levels fractions of LAND's
+capacity m g tan(ANGLE_MAX), both resolved to newtons here or on connect.
 """
 
 from __future__ import annotations
 
-import copy
 import dataclasses
 import math
 import sys
-import types
-import typing
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Literal
-
-import yaml
+from typing import Literal, Sequence
 
 from stwind_companion import frames
+from stwind_companion.typedconfig import ConfigError, Origins, as_paths, load_layers, num, read_yaml, replace_in
+
+__all__ = ["CONTROLLER_NAMES", "Config", "ConfigError", "config_dir", "default_config_path", "load_config", "replace_in"]
 
 CONTROLLER_NAMES = ("sta-observer", "sta", "adaptive-sta", "pid", "pid-observer")
 
-
-class ConfigError(ValueError):
-    """A configuration file is invalid; the message names the file and the key."""
-
-
-def num(*, gt: float | None = None, ge: float | None = None, le: float | None = None, lt: float | None = None):
-    """A numeric dataclass field with bounds checked by the loader."""
-    return field(metadata={"gt": gt, "ge": ge, "le": le, "lt": lt})
+THRUST_TO_WEIGHT_RANGE = (1.2, 6.0)
+"""Thrust-to-weight ratios a flyable multicopter has: below 1.2 there is no margin to
+climb or tilt into wind, above 6 the figure is a typo (racing quads reach ~10 but carry
+no companion)."""
 
 
 # --- schema -----------------------------------------------------------------------------
@@ -43,27 +40,21 @@ def num(*, gt: float | None = None, ge: float | None = None, le: float | None = 
 
 @dataclass(frozen=True)
 class VehicleConfig:
-    """Quadrotor parameters (docs/method.md#plant, paper Table I)."""
+    """The vehicle as its owner knows it (docs/method.md#vehicle-profile).
 
-    mass_kg: float = num(gt=0)
-    arm_length_m: float = num(gt=0)
-    inertia_kg_m2: tuple[float, float, float] = num(gt=0)
-    thrust_coefficient_n_s2: float = num(gt=0)
-    torque_coefficient_n_m_s2: float = num(gt=0)
-    max_rotor_speed_rad_s: float = num(gt=0)
-    min_rotor_speed_rad_s: float = num(ge=0)
-    motor_time_constant_s: float = num(gt=0)
-    rotor_inertia_kg_m2: float = num(ge=0)
-    frame: Literal["plus", "x"]
+    ``mass_kg`` is the one figure every owner must give (take-off mass, weighed).
+    ``max_thrust_n`` (the sum of the motors' static thrust at full throttle, from the
+    motor/prop tables) overrides ``thrust_to_weight``, the ratio assumed otherwise;
+    after loading both hold the same, resolved figure.
+    """
+
+    mass_kg: float = num()
+    thrust_to_weight: float = num(gt=0)
+    max_thrust_n: float | None = num(gt=0)
 
     @property
     def weight_n(self) -> float:
         return self.mass_kg * frames.GRAVITY_M_S2
-
-    @property
-    def max_thrust_n(self) -> float:
-        """Collective thrust with all four rotors at max speed."""
-        return 4.0 * self.thrust_coefficient_n_s2 * self.max_rotor_speed_rad_s**2
 
 
 @dataclass(frozen=True)
@@ -157,11 +148,19 @@ class ControllerConfig:
 
 @dataclass(frozen=True)
 class LimitsConfig:
-    """Hard limits on every command the controllers produce."""
+    """Hard limits on every command the controllers produce.
+
+    The thrust range is given relative to the vehicle: ``thrust_min_fraction_of_weight``
+    of its weight and ``thrust_max_fraction_of_max_thrust`` of its max thrust; the
+    ``thrust_min_n`` / ``thrust_max_n`` keys (null by default) override them in N. After
+    loading ``thrust_min_n`` / ``thrust_max_n`` hold the resolved newtons.
+    """
 
     angle_max_deg: float = num(gt=0, lt=80)
-    thrust_min_n: float = num(ge=0)
-    thrust_max_n: float = num(gt=0)
+    thrust_min_fraction_of_weight: float = num(gt=0, lt=1)
+    thrust_max_fraction_of_max_thrust: float = num(gt=0, lt=1)
+    thrust_min_n: float | None = num(gt=0)
+    thrust_max_n: float | None = num(gt=0)
     tilt_rate_max_deg_s: float = num(gt=0, le=2000)
     thrust_range_time_s: float = num(gt=0, le=10)
 
@@ -190,183 +189,31 @@ class ThrustScaleConfig:
 
 @dataclass(frozen=True)
 class AlarmConfig:
-    """Wind alarm thresholds on |F_hat_xy| (docs/method.md#wind-alarm)."""
+    """Wind alarm thresholds on |F_hat_xy| (docs/method.md#wind-alarm).
 
-    warn_force_n: float = num(gt=0)
+    By default the levels are fractions of LAND's capacity m g tan(ANGLE_MAX), with the
+    ANGLE_MAX the autopilot reports on connect: they fit any vehicle. ``warn_force_n``
+    and ``alarm_force_n`` (both, or neither; null by default) fix them in N instead.
+    """
+
+    warn_fraction: float = num(gt=0, lt=1)
     warn_hold_s: float = num(ge=0)
-    alarm_force_n: float = num(gt=0)
+    alarm_fraction: float = num(gt=0, lt=1)
     alarm_hold_s: float = num(ge=0)
+    warn_force_n: float | None = num(gt=0)
+    alarm_force_n: float | None = num(gt=0)
 
+    @property
+    def relative(self) -> bool:
+        """True when the levels follow the capacity (no explicit newtons)."""
+        return self.alarm_force_n is None
 
-@dataclass(frozen=True)
-class ArduAttitudeGains:
-    """ArduCopter-like attitude controller in the simulator (docs/arducopter.md#attitude-and-position-controllers)."""
-
-    input_tc_s: float = num(ge=0)
-    angle_p: float = num(gt=0)
-    yaw_angle_p: float = num(gt=0)
-    accel_max_deg_s2: float = num(gt=0)
-    yaw_accel_max_deg_s2: float = num(gt=0)
-    rate_p: float = num(ge=0)
-    rate_i: float = num(ge=0)
-    rate_d: float = num(ge=0)
-    rate_imax: float = num(ge=0)
-    rate_filter_hz: float = num(gt=0)
-    yaw_rate_p: float = num(ge=0)
-    yaw_rate_i: float = num(ge=0)
-    yaw_rate_imax: float = num(ge=0)
-    yaw_rate_filter_hz: float = num(gt=0)
-    rate_max_deg_s: float = num(gt=0)
-
-
-@dataclass(frozen=True)
-class PaperAttitudeGains:
-    """The paper's STA attitude laws (eqs. 30, 37, Table II), an inner-loop option."""
-
-    lambda_rp: float = num(gt=0)
-    k1_rp: float = num(ge=0)
-    k2_rp: float = num(ge=0)
-    lambda_yaw: float = num(gt=0)
-    k1_yaw: float = num(ge=0)
-    k2_yaw: float = num(ge=0)
-    sat_eps_rad_s: float = num(ge=0)
-
-
-@dataclass(frozen=True)
-class DragConfig:
-    """Aerodynamic drag on the air-relative velocity (docs/method.md#plant, wind as air velocity)."""
-
-    linear_n_per_m_s: float = num(ge=0)
-    quadratic_n_per_m2_s2: float = num(ge=0)
-
-
-@dataclass(frozen=True)
-class TurbulenceConfig:
-    """Floors of the Dryden model for a hovering vehicle (MIL-F-8785C low altitude)."""
-
-    min_airspeed_m_s: float = num(gt=0)
-    min_altitude_m: float = num(gt=0)
-
-
-@dataclass(frozen=True)
-class NoiseConfig:
-    """What the EKF-like state estimate adds to the truth (docs/method.md#plant, sensors)."""
-
-    position_std_m: float = num(ge=0)
-    position_wander_std_m: float = num(ge=0)
-    position_wander_time_s: float = num(gt=0)
-    position_bias_walk_m_per_sqrt_s: float = num(ge=0)
-    position_delay_s: float = num(ge=0)
-    velocity_std_m_s: float = num(ge=0)
-    velocity_bias_ned_m_s: tuple[float, float, float] = num()
-    velocity_heading_error_deg: float = num(ge=-10, le=10)
-    velocity_delay_s: float = num(ge=0)
-    attitude_std_rad: float = num(ge=0)
-    rate_std_rad_s: float = num(ge=0)
-    attitude_delay_s: float = num(ge=0)
-
-
-@dataclass(frozen=True)
-class SimConfig:
-    """The simulated plant (sitl), shared by the in-process simulator and stwind-sitl."""
-
-    physics_rate_hz: float = num(gt=0)
-    telemetry_rate_hz: float = num(gt=0)
-    inner_loop: Literal["ardupilot", "paper-sta"]
-    thrust_expo: float = num(ge=0, lt=1)
-    attitude: ArduAttitudeGains
-    paper_attitude: PaperAttitudeGains
-    drag: DragConfig
-    turbulence: TurbulenceConfig
-    noise: NoiseConfig
-    seed: int = num(ge=0)
-
-
-@dataclass(frozen=True)
-class AutopilotBootConfig:
-    """The fake firmware's start-up timeline, s of sim time after boot (reference, observed)."""
-
-    ready_s: float = num(ge=0)
-    ekf_attitude_s: float = num(ge=0)
-    gps_detected_s: float = num(ge=0)
-    ekf_origin_s: float = num(ge=0)
-    arm_ready_s: float = num(ge=0)
-    ekf_position_s: float = num(ge=0)
-
-    def __post_init__(self) -> None:
-        order = (self.ready_s, self.ekf_attitude_s, self.ekf_origin_s, self.arm_ready_s, self.ekf_position_s)
-        if list(order) != sorted(order) or self.gps_detected_s > self.ekf_position_s:
-            raise ConfigError(
-                "autopilot.boot: times must satisfy ready_s <= ekf_attitude_s <= ekf_origin_s <= arm_ready_s"
-                " <= ekf_position_s and gps_detected_s <= ekf_position_s"
-            )
-
-
-@dataclass(frozen=True)
-class LandDetectorConfig:
-    """ArduCopter's land detector (land_detector.cpp) as the fake firmware runs it."""
-
-    trigger_s: float = num(gt=0)
-    max_climb_rate_m_s: float = num(gt=0)
-    max_accel_m_s2: float = num(gt=0)
-    throttle_low_fraction_of_hover: float = num(gt=0, lt=1)
-    max_lean_deg: float = num(gt=0, lt=90)
-    disarm_after_s: float = num(ge=0)
-
-
-@dataclass(frozen=True)
-class AutopilotFaultsConfig:
-    """Fault injection of the fake autopilot's links and state estimate."""
-
-    drop_in_fraction: float = num(ge=0, le=1)
-    drop_out_fraction: float = num(ge=0, le=1)
-    corrupt_in_fraction: float = num(ge=0, le=1)
-    corrupt_out_fraction: float = num(ge=0, le=1)
-    latency_s: float = num(ge=0)
-    link_cut_start_s: float = num(ge=0)
-    link_cut_duration_s: float = num(ge=0)
-    gps_glitch_start_s: float = num(ge=0)
-    gps_glitch_duration_s: float = num(ge=0)
-    gps_glitch_offset_m: tuple[float, float, float] = num()
-    ekf_unhealthy_start_s: float = num(ge=0)
-    ekf_unhealthy_duration_s: float = num(ge=0)
-    seed: int = num(ge=0)
-
-
-@dataclass(frozen=True)
-class AutopilotConfig:
-    """The fake ArduCopter (sitl.autopilot / sitl.server): parameters it boots with."""
-
-    sysid: int = num(ge=1, le=255)
-    component_id: int = num(ge=1, le=255)
-    loop_rate_hz: float = num(gt=0, le=1000)
-    heartbeat_hz: float = num(gt=0)
-    timesync_interval_s: float = num(gt=0)
-    home: tuple[float, float, float] = num()
-    guid_options: int = num(ge=0)
-    guid_timeout_s: float = num(ge=0.1, le=5)
-    angle_max_deg: float = num(ge=10, le=80)
-    land_speed_m_s: float = num(gt=0)
-    land_speed_high_m_s: float = num(ge=0)
-    land_alt_low_m: float = num(ge=0)
-    disarm_delay_s: float = num(ge=0)
-    wpnav_speed_m_s: float = num(gt=0)
-    wpnav_accel_m_s2: float = num(gt=0)
-    wpnav_speed_up_m_s: float = num(gt=0)
-    wpnav_speed_dn_m_s: float = num(gt=0)
-    wpnav_accel_z_m_s2: float = num(gt=0)
-    rtl_alt_m: float = num(ge=0)
-    mot_thst_hover: float = num(ge=0.125, le=0.6875)
-    mot_thst_expo: float = num(ge=0, le=0.95)
-    mot_hover_learn: int = num(ge=0, le=2)
-    arming_delay_s: float = num(ge=0)
-    spool_time_s: float = num(ge=0)
-    fs_ekf_thresh: float = num(gt=0)
-    lockstep_timeout_s: float = num(gt=0)
-    signing_key_hex: str
-    boot: AutopilotBootConfig
-    land_detector: LandDetectorConfig
-    faults: AutopilotFaultsConfig
+    def levels_n(self, mass_kg: float, angle_max_rad: float) -> tuple[float, float]:
+        """(warning, alarm) in N for a vehicle of ``mass_kg`` whose LAND leans up to ``angle_max_rad``."""
+        if not self.relative:
+            return self.warn_force_n, self.alarm_force_n
+        capacity = mass_kg * frames.GRAVITY_M_S2 * math.tan(angle_max_rad)  # what LAND holds
+        return self.warn_fraction * capacity, self.alarm_fraction * capacity
 
 
 @dataclass(frozen=True)
@@ -546,8 +393,6 @@ class Config:
     limits: LimitsConfig
     thrust_scale: ThrustScaleConfig
     alarm: AlarmConfig
-    sim: SimConfig
-    autopilot: AutopilotConfig
     mavlink: MavlinkConfig
     link: LinkConfig
     supervisor: SupervisorConfig
@@ -576,169 +421,82 @@ def default_config_path() -> Path:
     return config_dir() / "default.yaml"
 
 
-def _read_yaml(path: Path) -> dict[str, Any]:
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise ConfigError(f"{path}: cannot read config file: {exc.strerror or exc}") from None
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        raise ConfigError(f"{path}: not valid YAML: {exc}") from None
-    if data is None:
-        return {}
-    if not isinstance(data, dict):
-        raise ConfigError(f"{path}: top level must be a mapping of sections, got {type(data).__name__}")
-    return data
+_OLD_KEYS = {
+    ("vehicle", "arm_length_m"), ("vehicle", "inertia_kg_m2"), ("vehicle", "thrust_coefficient_n_s2"),
+    ("vehicle", "torque_coefficient_n_m_s2"), ("vehicle", "max_rotor_speed_rad_s"), ("vehicle", "min_rotor_speed_rad_s"),
+    ("vehicle", "motor_time_constant_s"), ("vehicle", "rotor_inertia_kg_m2"), ("vehicle", "frame"),
+}
 
 
-def _merge(base: dict, override: dict, origins: dict[str, str], source: str, prefix: str = "") -> dict:
-    out = dict(base)
-    for key, value in override.items():
-        path = f"{prefix}{key}"
-        if isinstance(value, dict) and isinstance(out.get(key), dict):
-            out[key] = _merge(out[key], value, origins, source, path + ".")
-        else:
-            out[key] = copy.deepcopy(value)
-            _mark(origins, path, value, source)
-    return out
+def _refuse_simulator_keys(data: dict, origins: Origins) -> None:
+    """An old config still holding the simulator's settings: say where they went."""
+    for section in ("sim", "autopilot"):
+        if section in data:
+            raise origins.error(section, "the simulator's settings are no longer in the companion's config: move "
+                                "this section to a file for stwind-sitl --config / sim|demo --sitl-config "
+                                "(sitl/defaults.yaml has every key)")
+    for section, key in sorted(_OLD_KEYS):
+        if key in (data.get(section) or {}):
+            raise origins.error(f"{section}.{key}", "the airframe's rotor constants, inertia and motor lag are the "
+                                "simulator's (its vehicle section, sitl/defaults.yaml); the companion needs only "
+                                "vehicle.mass_kg and, if known, vehicle.max_thrust_n or vehicle.thrust_to_weight")
 
 
-def _mark(origins: dict[str, str], path: str, value: Any, source: str) -> None:
-    origins[path] = source
-    if isinstance(value, dict):
-        for key, sub in value.items():
-            _mark(origins, f"{path}.{key}", sub, source)
-
-
-def _origin(origins: dict[str, str], path: str) -> str:
-    while path:
-        if path in origins:
-            return origins[path]
-        path = path.rpartition(".")[0]
-    return origins.get("", "<config>")
-
-
-def _field_key(f: dataclasses.Field) -> str:
-    # Python keywords (lambda) get a trailing underscore in code, none in YAML.
-    return f.name[:-1] if f.name.endswith("_") else f.name
-
-
-def _build(cls: type, data: Any, path: str, origins: dict[str, str]) -> Any:
-    where = lambda p: f"{_origin(origins, p)}: {p}"  # noqa: E731
-    if not isinstance(data, dict):
-        raise ConfigError(f"{where(path)}: expected a mapping (section), got {type(data).__name__}")
-    hints = typing.get_type_hints(cls)
-    fields = {_field_key(f): f for f in dataclasses.fields(cls) if f.init and f.name != "source_files"}
-    for key in data:
-        if key not in fields:
-            known = ", ".join(sorted(fields))
-            raise ConfigError(f"{where(f'{path}.{key}' if path else str(key))}: unknown key (known here: {known})")
-    values = {}
-    for key, f in fields.items():
-        sub = f"{path}.{key}" if path else key
-        if key not in data or data[key] is None:
-            raise ConfigError(f"{_origin(origins, sub)}: {sub}: missing value")
-        values[f.name] = _convert(hints[f.name], data[key], sub, f.metadata, origins)
-    return cls(**values)
-
-
-def _check_bounds(value: float, meta: typing.Mapping, where: str) -> None:
-    if not math.isfinite(value):
-        raise ConfigError(f"{where}: must be a finite number, got {value}")
-    for name, op, text in (("gt", float.__gt__, ">"), ("ge", float.__ge__, ">="), ("lt", float.__lt__, "<"), ("le", float.__le__, "<=")):
-        bound = meta.get(name)
-        if bound is not None and not op(float(value), float(bound)):
-            raise ConfigError(f"{where}: must be {text} {bound}, got {value}")
-
-
-def _convert(tp: Any, value: Any, path: str, meta: typing.Mapping, origins: dict[str, str]) -> Any:
-    where = f"{_origin(origins, path)}: {path}"
-    origin = typing.get_origin(tp)
-    if dataclasses.is_dataclass(tp):
-        return _build(tp, value, path, origins)
-    if origin is Literal:
-        choices = typing.get_args(tp)
-        if value not in choices:
-            raise ConfigError(f"{where}: must be one of {', '.join(map(str, choices))}; got {value!r}")
-        return value
-    if origin is tuple:
-        args = typing.get_args(tp)
-        if not isinstance(value, (list, tuple)) or len(value) != len(args):
-            raise ConfigError(f"{where}: expected a list of {len(args)} numbers, got {value!r}")
-        return tuple(_convert(a, v, f"{path}[{i}]", meta, origins) for i, (a, v) in enumerate(zip(args, value)))
-    if tp is bool:
-        if not isinstance(value, bool):
-            raise ConfigError(f"{where}: expected true or false, got {value!r}")
-        return value
-    if tp is float:
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise ConfigError(f"{where}: expected a number, got {value!r}")
-        _check_bounds(float(value), meta, where)
-        return float(value)
-    if tp is int:
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise ConfigError(f"{where}: expected an integer, got {value!r}")
-        _check_bounds(float(value), meta, where)
-        return value
-    if tp is str:
-        if not isinstance(value, str):
-            raise ConfigError(f"{where}: expected a string, got {value!r}")
-        return value
-    if origin in (typing.Union, types.UnionType) and type(None) in typing.get_args(tp):
-        inner = [a for a in typing.get_args(tp) if a is not type(None)][0]
-        return None if value is None else _convert(inner, value, path, meta, origins)
-    raise TypeError(f"config schema: unsupported field type {tp!r} at {path}")  # a bug in the schema
-
-
-def _check_consistency(cfg: Config, origins: dict[str, str]) -> None:
-    def fail(path: str, msg: str) -> None:
-        raise ConfigError(f"{_origin(origins, path)}: {path}: {msg}")
-
-    if cfg.limits.thrust_max_n > cfg.vehicle.max_thrust_n:
-        fail("limits.thrust_max_n", f"{cfg.limits.thrust_max_n} N exceeds the vehicle's max thrust {cfg.vehicle.max_thrust_n:.2f} N")
-    if cfg.limits.thrust_min_n >= cfg.limits.thrust_max_n:
-        fail("limits.thrust_min_n", "must be below limits.thrust_max_n")
-    if cfg.limits.thrust_max_n * math.cos(cfg.limits.angle_max_rad) <= cfg.vehicle.weight_n:
-        fail("limits.angle_max_deg", "at this tilt the thrust limit cannot hold the vehicle's weight")
-    if cfg.alarm.warn_force_n > cfg.alarm.alarm_force_n:
-        fail("alarm.warn_force_n", "the warning level must not exceed alarm.alarm_force_n")
-    if cfg.vehicle.min_rotor_speed_rad_s >= cfg.vehicle.max_rotor_speed_rad_s:
-        fail("vehicle.min_rotor_speed_rad_s", "must be below vehicle.max_rotor_speed_rad_s")
+def _resolve(cfg: Config, origins: Origins) -> Config:
+    """Derive the vehicle's max thrust and the thrust limits in N; check they fit together."""
+    v, lim, a = cfg.vehicle, cfg.limits, cfg.alarm
+    if not v.mass_kg > 0.0:
+        raise origins.error("vehicle.mass_kg", f"must be > 0, got {v.mass_kg:g}: write the take-off mass in kg "
+                            "(weighed with battery and payload), e.g. vehicle: {mass_kg: 1.8}")
+    lo, hi = THRUST_TO_WEIGHT_RANGE
+    if v.max_thrust_n is not None:
+        twr, key = v.max_thrust_n / v.weight_n, "vehicle.max_thrust_n"
+        what = f"{v.max_thrust_n:g} N is {twr:.2f} x the weight {v.weight_n:.1f} N"
+    else:
+        twr, key, what = v.thrust_to_weight, "vehicle.thrust_to_weight", f"{v.thrust_to_weight:g}"
+    if not lo <= twr <= hi:
+        raise origins.error(key, f"thrust-to-weight {what} is outside [{lo:g}, {hi:g}]: write vehicle.max_thrust_n "
+                            "(N, all motors at full throttle, from the motor/prop data) or vehicle.thrust_to_weight "
+                            f"between {lo:g} and {hi:g} (1 / MOT_THST_HOVER is a good estimate)")
+    vehicle = dataclasses.replace(v, thrust_to_weight=twr, max_thrust_n=twr * v.weight_n)
+    t_min = lim.thrust_min_n if lim.thrust_min_n is not None else lim.thrust_min_fraction_of_weight * v.weight_n
+    t_max = lim.thrust_max_n if lim.thrust_max_n is not None else lim.thrust_max_fraction_of_max_thrust * vehicle.max_thrust_n
+    if t_max > vehicle.max_thrust_n:
+        raise origins.error("limits.thrust_max_n", f"{t_max:g} N exceeds the vehicle's max thrust {vehicle.max_thrust_n:.1f} N "
+                            "(vehicle.max_thrust_n / thrust_to_weight): remove it to use "
+                            "limits.thrust_max_fraction_of_max_thrust, or give the vehicle's max thrust")
+    if t_min >= t_max:
+        key = "limits.thrust_min_n" if lim.thrust_min_n is not None else "limits.thrust_min_fraction_of_weight"
+        raise origins.error(key, f"the minimum thrust {t_min:.2f} N must be below the maximum {t_max:.2f} N")
+    if t_max * math.cos(lim.angle_max_rad) <= v.weight_n:
+        raise origins.error("limits.angle_max_deg", f"at {lim.angle_max_deg:g} deg the thrust limit {t_max:.1f} N "
+                            f"cannot hold the weight {v.weight_n:.1f} N: lower it or raise the thrust limit")
+    if (a.warn_force_n is None) != (a.alarm_force_n is None):
+        given = "alarm.warn_force_n" if a.warn_force_n is not None else "alarm.alarm_force_n"
+        raise origins.error(given, "give both alarm.warn_force_n and alarm.alarm_force_n (N), or neither to use "
+                            "alarm.warn_fraction / alarm.alarm_fraction of LAND's capacity")
+    if a.relative and a.warn_fraction > a.alarm_fraction:
+        raise origins.error("alarm.warn_fraction", "the warning level must not exceed alarm.alarm_fraction")
+    if not a.relative and a.warn_force_n > a.alarm_force_n:
+        raise origins.error("alarm.warn_force_n", "the warning level must not exceed alarm.alarm_force_n")
     for axis in ("x", "y", "z"):
         g = getattr(cfg.controller.adaptive_sta, axis)
         if not g.alpha_min <= g.alpha_initial <= g.alpha_max:
-            fail(f"controller.adaptive_sta.{axis}.alpha_initial", "must lie within [alpha_min, alpha_max]")
-    if cfg.sim.physics_rate_hz < cfg.controller.rate_hz:
-        fail("sim.physics_rate_hz", "must be at least controller.rate_hz")
-    if cfg.sim.telemetry_rate_hz > cfg.sim.physics_rate_hz:
-        fail("sim.telemetry_rate_hz", "must not exceed sim.physics_rate_hz (estimates are made on physics steps)")
+            raise origins.error(f"controller.adaptive_sta.{axis}.alpha_initial", "must lie within [alpha_min, alpha_max]")
+    limits = dataclasses.replace(lim, thrust_min_n=t_min, thrust_max_n=t_max)
+    return dataclasses.replace(cfg, vehicle=vehicle, limits=limits)
 
 
-def load_config(path: str | Path | None = None, overrides: dict | None = None) -> Config:
-    """Load ``default.yaml``, then the user file ``path`` and a dict of overrides on top.
+def load_config(path: str | Path | Sequence[str | Path] | None = None, overrides: dict | None = None) -> Config:
+    """Load ``default.yaml``, then the user file(s) ``path`` and a dict of overrides on top.
 
     Raises :class:`ConfigError` naming the file and the dotted key on any problem.
     """
     default_path = default_config_path()
-    origins: dict[str, str] = {"": str(default_path)}
-    data = _merge({}, _read_yaml(default_path), origins, str(default_path))
-    sources = [str(default_path)]
-    if path is not None:
-        user_path = Path(path)
-        data = _merge(data, _read_yaml(user_path), origins, str(user_path))
-        sources.append(str(user_path))
+    layers = [(str(p), read_yaml(p)) for p in as_paths(path)]
     if overrides:
-        data = _merge(data, overrides, origins, "<overrides>")
-    cfg = _build(Config, data, "", origins)
-    _check_consistency(cfg, origins)
-    return dataclasses.replace(cfg, source_files=tuple(sources))
-
-
-def replace_in(cfg: Any, dotted: str, value: Any) -> Any:
-    """Copy of a frozen config with one nested field replaced (``"controller.name"``)."""
-    head, _, rest = dotted.partition(".")
-    attr = head + "_" if not hasattr(cfg, head) and hasattr(cfg, head + "_") else head
-    if not rest:
-        return dataclasses.replace(cfg, **{attr: value})
-    return dataclasses.replace(cfg, **{attr: replace_in(getattr(cfg, attr), rest, value)})
+        layers.append(("<overrides>", overrides))
+    for source, data in layers:
+        _refuse_simulator_keys(data, Origins(source))
+    cfg, origins = load_layers(Config, default_path, path, overrides)
+    return _resolve(cfg, origins)

@@ -20,13 +20,11 @@ supervisor:
 logging:
   log_dir: /var/log/stwind-companion  # the unit's LogsDirectory=, writable by the service
 
-# Your vehicle, not the paper's 1.05 kg quadrotor: the thrust mapping, the wind-force
-# estimate and the alarm levels depend on it (docs/method.md#wind-alarm: alarm near 75 % of m g tan(ANGLE_MAX)).
+# Your vehicle, not the paper's 1.05 kg quadrotor: its take-off mass is the one figure to
+# write (README "Your vehicle"). The thrust limits follow from it, the wind-alarm levels
+# from it and the ANGLE_MAX the autopilot reports (docs/method.md#wind-alarm).
 # vehicle:
-#   mass_kg: 1.05
-# alarm:
-#   warn_force_n: 5.5
-#   alarm_force_n: 6.5
+#   mass_kg: 1.8
 
 service:
   exit_mode: LAND                   # on systemctl stop while flying: LAND | BRAKE | LOITER

@@ -35,13 +35,13 @@ SITL_PARAMS = {"GUID_OPTIONS": 8, "SIM_WIND_DIR": 270, "SIM_WIND_T": 1}
 any height (SIM_WIND_T 1; the default square-law profile weakens it near the ground)."""
 
 COMPANION_3KG = {
-    "vehicle": {"mass_kg": SITL_MASS_KG, "max_rotor_speed_rad_s": 845.0},
-    "limits": {"thrust_min_n": 2.0, "thrust_max_n": 54.0},
+    "vehicle": {"mass_kg": SITL_MASS_KG},
     # At speed-up 5 a stall of the busy test machine counts five times in vehicle time
     # (the loop measures 6 ms at 5x, 2 ms at 1x): the latency guard is tested on the fake.
     "link": {"latency_max_s": 0.3},
 }
-"""The companion's config for SITL's 3 kg "+" frame."""
+"""The companion's config for SITL's 3 kg "+" frame: a user's minimal profile, the mass
+only (thrust limits and alarm levels follow from it and the autopilot's ANGLE_MAX)."""
 
 COMPANION_COMPONENT = 191
 """The companion's MAVLink component id (mavlink.source_component's default)."""

@@ -14,19 +14,19 @@ from pymavlink import mavutil  # noqa: E402
 from pymavlink.dialects.v20 import ardupilotmega as mavlink  # noqa: E402
 
 from sitl.autopilot.params import PAPER_VEHICLE_AUTOPILOT  # noqa: E402
-from stwind_companion.config import load_config  # noqa: E402
+from sitl.config import load_sitl_config  # noqa: E402
 
 FAST_BOOT = {"ready_s": 0.5, "ekf_attitude_s": 1.0, "gps_detected_s": 1.5, "ekf_origin_s": 2.0, "arm_ready_s": 2.5, "ekf_position_s": 8.0}
 """A start-up timeline 10x shorter than ArduCopter's, same order of events."""
 
 
 def fast_config(**autopilot):
-    """Default config with the short boot timeline, the paper vehicle's autopilot
+    """The simulator's default config with the short boot timeline, the paper vehicle's autopilot
     settings these tests were built on (ANGLE_MAX 45 deg, stale MOT_THST_HOVER 0.54, no
     hover learning: ``PAPER_VEHICLE_AUTOPILOT``) and ``autopilot`` overrides."""
     section = {"boot": dict(FAST_BOOT), **PAPER_VEHICLE_AUTOPILOT}
     section.update(autopilot)
-    return load_config(overrides={"autopilot": section})
+    return load_sitl_config(overrides={"autopilot": section})
 
 
 class Client:

@@ -11,11 +11,13 @@ from __future__ import annotations
 
 import math
 import os
+from typing import NamedTuple
 
 import numpy as np
 import pytest
 
 from sitl.autopilot.params import PAPER_VEHICLE_AUTOPILOT
+from sitl.config import load_sitl_config
 from sitl.plant.wind import RampForce
 from sitl.server import FakeAutopilot
 from stwind_companion.app.demo import EXPECTED_STATES, MissionWind, run_demo, start_on_tracking
@@ -41,13 +43,22 @@ def _merge(a: dict, b: dict) -> dict:
     return out
 
 
-def test_config(**overrides):
+class Setup(NamedTuple):
+    """The companion's config and the simulator's (the fake autopilot and its plant)."""
+
+    companion: object
+    plant: object
+
+
+def test_config(**overrides) -> Setup:
     # At speed-up 5 a stall of a busy test machine counts five times in the loop latency
     # (vehicle time); the latency guard has its own tests with its own limit.
     base = {"autopilot": {"boot": FAST_BOOT, "guid_options": 8, **PAPER_VEHICLE_AUTOPILOT},
             "mavlink": {"streams": {"sim_truth_hz": 10.0}}, "supervisor": {"engage": "on_guided"},
             "link": {"latency_max_s": 0.3}}
-    return load_config(overrides=_merge(base, overrides))
+    merged = _merge(base, overrides)
+    plant = {"autopilot": merged.pop("autopilot")}
+    return Setup(load_config(overrides=merged), load_sitl_config(overrides=plant))
 
 
 test_config.__test__ = False  # a helper, not a test
@@ -56,12 +67,12 @@ test_config.__test__ = False  # a helper, not a test
 class Run:
     """One companion flight against the fake autopilot; results for the assertions."""
 
-    def __init__(self, tmp_path, config, *, mission="circle", profile=None, airborne=True, noise=False, seed=None,
+    def __init__(self, tmp_path, setup: Setup, *, mission="circle", profile=None, airborne=True, noise=False, seed=None,
                  speedup=None, links=1, on_tracking=None, on_cycle=None, connect_only=False):
-        self.config = config
+        self.config = config = setup.companion
         self.wind = MissionWind(profile) if profile is not None else None
         kw = {"wind": self.wind} if self.wind is not None else {}
-        self.autopilot = FakeAutopilot(config, links=["udpin:127.0.0.1:0"] * links, lockstep=speedup is None,
+        self.autopilot = FakeAutopilot(setup.plant, links=["udpin:127.0.0.1:0"] * links, lockstep=speedup is None,
                                        speedup=speedup, airborne=airborne, noise=noise, seed=seed, **kw)
         self.autopilot.start()
         self.flight = Flight(config, url=f"udpout:127.0.0.1:{self.autopilot.ports[0]}", mission=mission,
@@ -139,8 +150,8 @@ def test_paper_circle_5n_over_mavlink(tmp_path):
     # 5 N needs a 26 deg lean on the ground, more than the land detector allows: still armed
     assert run.outcome.ok and run.outcome.landed_still_armed
     assert [s for s, _ in run.states] == ["WAITING_HEALTHY", "TRACKING", "LANDING", "DONE"]
-    sim = compute_metrics(run_scenario(cfg, get_scenario("paper-circle"), "sta-observer", wind_n=5.0),
-                          cfg.alarm.alarm_force_n, True)
+    in_process = run_scenario(cfg.companion, get_scenario("paper-circle"), "sta-observer", wind_n=5.0, plant_config=cfg.plant)
+    sim = compute_metrics(in_process, in_process.alarm_levels_n[1], True)
     baseline = fly_position_targets(cfg)
     print(f"\npaper-circle 5 N over MAVLink: RMSE {m['rmse_m']:.4f} m, steady {m['rmse_steady_m']:.4f} m, "
           f"max {m['max_error_m']:.3f} m, MSE x/y {m['mse_x_m2']:.5f}/{m['mse_y_m2']:.5f}, "
@@ -159,14 +170,14 @@ def test_paper_circle_5n_over_mavlink(tmp_path):
     assert {m.name for m in named} == {"WIND_FX", "WIND_FY", "WIND_ALRM"}
     fy = [(m.time_boot_ms * 1e-3, m.value) for m in named if m.name == "WIND_FY"]
     rate = (len(fy) - 1) / (fy[-1][0] - fy[0][0])
-    assert rate == pytest.approx(cfg.mavlink.publish_rate_hz, rel=0.1)
+    assert rate == pytest.approx(cfg.companion.mavlink.publish_rate_hz, rel=0.1)
     t0 = run.flight.supervisor.mission_start_s
     steady_fy = [v for t, v in fy if 15.0 < t - t0 < 40.0]
     assert np.median(steady_fy) == pytest.approx(5.0, abs=0.05)
     texts = [m.text for m in out if m.get_type() == "STATUSTEXT"]
     assert [t.split(":")[0] for t in texts if t.startswith("STW ")] == ["STW WAITING_HEALTHY", "STW TRACKING", "STW LANDING", "STW DONE"]
-    true_hover = cfg.vehicle.weight_n / cfg.vehicle.max_thrust_n
-    assert run.summary["thrust_scale"] == pytest.approx(cfg.autopilot.mot_thst_hover / true_hover, rel=0.03)
+    true_hover = cfg.plant.vehicle.weight_n / cfg.plant.vehicle.max_thrust_n
+    assert run.summary["thrust_scale"] == pytest.approx(cfg.plant.autopilot.mot_thst_hover / true_hover, rel=0.03)
 
 
 def fly_position_targets(cfg) -> dict:
@@ -176,7 +187,7 @@ def fly_position_targets(cfg) -> dict:
     wind = MissionWind(PAPER_CIRCLE_WIND)
     traj = Circle(3.0, 20.0, 40.0, origin_ned=(0.0, 0.0, -2.0))
     errors = []
-    with FakeAutopilot(cfg, lockstep=True, airborne=True, wind=wind) as fa:
+    with FakeAutopilot(cfg.plant, lockstep=True, airborne=True, wind=wind) as fa:
         conn = mavutil.mavlink_connection(f"udpout:127.0.0.1:{fa.port}", source_system=255, source_component=190,
                                           dialect="ardupilotmega")
         conn.mav.heartbeat_send(6, 8, 0, 0, 4)
@@ -210,10 +221,12 @@ def test_wind_ramp_alarm_lands(tmp_path):
     cfg = test_config(mission={"hover": {"duration_s": 60.0}})  # the scenario: until landed or 60 s
     run = Run(tmp_path, cfg, mission="hover", profile=RampForce((0.0, 8.0, 0.0), 0.0, 40.0))
     o = run.outcome
-    crossing = run.wind.t0 + 40.0 * cfg.alarm.alarm_force_n / 8.0
+    level = run.summary["alarm_levels_n"]["alarm"]
+    assert level == pytest.approx(6.5, abs=1e-4)  # 0.631253 of LAND's m g tan(45 deg)
+    crossing = run.wind.t0 + 40.0 * level / 8.0
     delay = o.alarm_time_s - crossing
-    print(f"\nwind-ramp: alarm {delay:.2f} s after the true force crossed {cfg.alarm.alarm_force_n} N; {o.reason}")
-    assert 0.0 < delay <= cfg.alarm.alarm_hold_s + 1.0
+    print(f"\nwind-ramp: alarm {delay:.2f} s after the true force crossed {level:.2f} N; {o.reason}")
+    assert 0.0 < delay <= cfg.companion.alarm.alarm_hold_s + 1.0
     assert [s for s, _ in run.states] == ["WAITING_HEALTHY", "TRACKING", "LANDING", "DONE"]
     assert run.states[2][1].startswith("wind alarm")
     assert o.land_confirmed_time_s is not None and o.touchdown_time_s is not None
@@ -232,7 +245,7 @@ def test_calm_with_noise_five_minutes_no_false_alarm(tmp_path):
     assert run.summary["outcome"]["transitions"][1][2] == "TRACKING"
     assert run.flight.supervisor.record.mission_time_s[-1] > 299.9
     assert run.outcome.alarm_time_s is None and run.outcome.warnings == 0
-    assert m["peak_wind_estimate_n"] < 0.5 * cfg.alarm.warn_force_n
+    assert m["peak_wind_estimate_n"] < 0.5 * run.summary["alarm_levels_n"]["warn"]
 
 
 def test_pilot_loiter_stops_setpoints_and_mode_is_never_changed_back(tmp_path):
@@ -299,7 +312,7 @@ def test_guid_options_without_bit3_refuses_to_engage(tmp_path, capsys):
     cfg = test_config(autopilot={"guid_options": 0})
     with pytest.raises(EngageRefused, match=r"GUID_OPTIONS is 0: without bit 3 \(value 8\).*climb rate.*Fix: set GUID_OPTIONS to 8"):
         Run(tmp_path / "api", cfg, connect_only=True)
-    with FakeAutopilot(cfg, lockstep=True, airborne=True) as fa:
+    with FakeAutopilot(cfg.plant, lockstep=True, airborne=True) as fa:
         code = main(["-q", "run", "--connect", f"udpout:127.0.0.1:{fa.port}", "--log-dir", str(tmp_path / "cli")])
         assert fa.stats()["received"] > 0 and fa.firmware.rejected_targets == 0
         assert fa.handler.setpoints == 0
@@ -341,7 +354,7 @@ def test_bad_telemetry_never_commands_outside_limits(tmp_path):
     run = Run(tmp_path, cfg, mission="circle", on_tracking=inject, on_cycle=record_truth)
     rejected = run.summary["telemetry_rejected"]
     assert rejected["attitude not finite"] >= 20 and rejected["position jump"] >= 5
-    limits = cfg.limits
+    limits = cfg.companion.limits
     sent = [m for d, m in run.tlog() if d == "out" and m.get_type() == "SET_ATTITUDE_TARGET"]
     assert len(sent) > 800
     for m in sent:
@@ -388,11 +401,11 @@ def test_run_command_against_a_stwind_sitl_process(tmp_path, capsys):
 
     from stwind_companion.cli import main
 
-    cfg_file = tmp_path / "sim.yaml"
-    cfg_file.write_text(yaml.safe_dump({"autopilot": {"boot": FAST_BOOT, "guid_options": 8},
-                                        "mission": {"hover": {"duration_s": 5.0}}}))
+    sitl_file, cfg_file = tmp_path / "sitl.yaml", tmp_path / "companion.yaml"
+    sitl_file.write_text(yaml.safe_dump({"autopilot": {"boot": FAST_BOOT, "guid_options": 8}}))
+    cfg_file.write_text(yaml.safe_dump({"mission": {"hover": {"duration_s": 5.0}}}))
     sitl = subprocess.Popen([sys.executable, "-m", "sitl.cli", "--connect", "udpin:127.0.0.1:0", "--lockstep",
-                             "--config", str(cfg_file), "--wind-force", "2", "--wind-dir-deg", "90"],
+                             "--config", str(sitl_file), "--wind-force", "2", "--wind-dir-deg", "90"],
                             stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
     try:
         line = sitl.stdout.readline()

@@ -174,12 +174,14 @@ def test_wind_alarm_lands_with_critical_text_naming_the_force(config):
         if sup.state is not FlightState.TRACKING:
             break
     assert sup.state is FlightState.LANDING and sup.outcome.alarm_time_s is not None
-    crossing = t0 + 20.0 * config.alarm.alarm_force_n / 8.0
+    level = sup.alarm.alarm_force_n
+    assert level == pytest.approx(6.5, abs=1e-4)  # the paper vehicle's level: 0.631253 of m g tan(45 deg)
+    crossing = t0 + 20.0 * level / 8.0
     assert 0.0 < sup.outcome.alarm_time_s - crossing <= config.alarm.alarm_hold_s + 1.0
     warn = [t for sev, t in vehicle.texts if sev == "WARNING" and t.startswith("Wind warning")]
     alarm = [t for sev, t in vehicle.texts if sev == "CRITICAL" and t.startswith("WIND ALARM")]
     assert len(warn) == 1 and len(alarm) == 1 and " N" in alarm[0]
-    assert float(alarm[0].split("force ")[1].split(" N")[0]) > config.alarm.alarm_force_n
+    assert float(alarm[0].split("force ")[1].split(" N")[0]) > level
     assert vehicle.mode_requests[-1][1] == 9
 
 
@@ -200,7 +202,9 @@ def test_bad_telemetry_never_produces_a_command_outside_limits(config):
     assert abs(vehicle.plant.position[0]) < 0.05
 
 
-def test_alarm_level_above_75_percent_of_land_capacity_is_warned(config):
+def test_alarm_level_above_75_percent_of_land_capacity_is_warned():
+    # fixed levels in N (the default levels are fractions of this capacity: never above it)
+    config = load_config(overrides={"alarm": {"warn_force_n": 5.5, "alarm_force_n": 6.5}})
     vehicle = FakeVehicle(config)
     Supervisor(config, vehicle, make_controller("sta", config), load_mission(config, "hover"), hover_throttle=0.39,
                autopilot_angle_max_rad=math.radians(30.0))

@@ -12,7 +12,7 @@ CFG = load_config()
 
 def metrics(name, scenario, wind, cfg=CFG, **kw):
     run = run_scenario(cfg, get_scenario(scenario), name, wind_n=wind, **kw)
-    return run, compute_metrics(run, cfg.alarm.alarm_force_n, has_observer=name.endswith("observer"))
+    return run, compute_metrics(run, run.alarm_levels_n[1], has_observer=name.endswith("observer"))
 
 
 @pytest.fixture(scope="module")
@@ -79,12 +79,13 @@ def test_noise_off_is_bit_for_bit_reproducible():
 
 def test_calm_with_noise_gives_no_estimate_above_warning():
     run, m = metrics("sta-observer", "calm", 0.0)
-    assert m.peak_force_estimate_n < CFG.alarm.warn_force_n
+    assert m.peak_force_estimate_n < run.alarm_levels_n[0]
     assert m.warnings == 0 and m.alarms == 0
 
 
 def test_wind_ramp_alarm_and_landing_in_process():
     run, m = metrics("sta-observer", "wind-ramp", 8.0)
+    assert run.alarm_levels_n == pytest.approx((5.5, 6.5), abs=1e-4)  # the paper vehicle's, at its ANGLE_MAX 45 deg
     assert m.alarms == 1 and m.landed
     assert 0.0 < m.detection_delay_s <= CFG.alarm.alarm_hold_s + 1.0
     assert m.max_err < 0.5  # held position while the wind rose to the alarm and landed

@@ -259,7 +259,7 @@ import pytest  # noqa: E402
 
 from sitl.ardupilot import ArduCopterSitl  # noqa: E402
 from sitl_client import FAST_BOOT  # noqa: E402
-from stwind_companion.config import load_config  # noqa: E402
+from sitl.config import load_sitl_config  # noqa: E402
 
 FAKE_SPEEDUP = 10.0
 SITL_3KG = Path(__file__).resolve().parent.parent / "config" / "vehicles" / "sitl-plus-3kg.yaml"
@@ -273,7 +273,7 @@ def record(request, tmp_path_factory):
     if request.param == "fake":
         from sitl.server import FakeAutopilot
 
-        cfg = load_config(SITL_3KG, overrides={"autopilot": {"boot": dict(FAST_BOOT), "guid_options": 8}})
+        cfg = load_sitl_config(SITL_3KG, overrides={"autopilot": {"boot": dict(FAST_BOOT), "guid_options": 8}})
         with FakeAutopilot(cfg, ["udpin:127.0.0.1:0"], speedup=FAKE_SPEEDUP) as fa:
             return fly(Client(fa.ports[0]), HOVER_GUESS["fake"])
     request.getfixturevalue("real_sitl_netns")

@@ -22,7 +22,7 @@ import pytest
 from sitl.ardupilot import ArduCopterSitl
 from sitl.server import FakeAutopilot
 from sitl_client import Client, mavlink
-from stwind_companion.config import load_config
+from sitl.config import load_sitl_config
 
 FAKE_SPEEDUP = 10.0
 REAL_PARAMS = {"MOT_THST_HOVER": 0.35}
@@ -191,7 +191,7 @@ def _start_clock(links: list[Client]) -> list[Client]:
 @pytest.fixture(scope="module", params=["fake", pytest.param("real", marks=pytest.mark.real_sitl)])
 def vehicle(request, tmp_path_factory):
     if request.param == "fake":
-        fa = FakeAutopilot(load_config(), ["udpin:127.0.0.1:0"] * 3, speedup=FAKE_SPEEDUP)
+        fa = FakeAutopilot(load_sitl_config(), ["udpin:127.0.0.1:0"] * 3, speedup=FAKE_SPEEDUP)
         links = _clients(fa.ports)  # before the start: the first HEARTBEAT (BOOT) reaches them
         fa.start()
         yield Vehicle("fake", _start_clock(links))

@@ -6,7 +6,7 @@ import math
 
 import pytest
 
-from stwind_companion.config import load_config
+from sitl.config import load_sitl_config
 from stwind_companion.frames import GRAVITY_M_S2, quaternion_from_euler
 
 from sitl.plant import (
@@ -21,7 +21,7 @@ from sitl.plant import (
 
 @pytest.fixture(scope="module")
 def config():
-    return load_config()
+    return load_sitl_config()
 
 
 def test_hover_holds_still_with_the_hover_throttle(config):

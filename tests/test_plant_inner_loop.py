@@ -6,14 +6,14 @@ import math
 
 import pytest
 
-from stwind_companion.config import load_config
+from sitl.config import load_sitl_config
 
 from sitl.plant import SimulatedQuadrotor
 from sitl.plant.inner_loop import sqrt_controller
 
-ARDU = load_config()
-ARDU_X = load_config(overrides={"vehicle": {"frame": "x", "rotor_inertia_kg_m2": 6e-5}})
-PAPER = load_config(overrides={"sim": {"inner_loop": "paper-sta"}})
+ARDU = load_sitl_config()
+ARDU_X = load_sitl_config(overrides={"vehicle": {"frame": "x", "rotor_inertia_kg_m2": 6e-5}})
+PAPER = load_sitl_config(overrides={"sim": {"inner_loop": "paper-sta"}})
 STEP_RAD = math.radians(10.0)
 
 

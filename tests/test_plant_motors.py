@@ -9,11 +9,11 @@ import pytest
 from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
-from stwind_companion.config import load_config
+from sitl.config import load_sitl_config
 
 from sitl.plant.motors import Mixer, Motors, ThrustCurve
 
-CONFIG = load_config()
+CONFIG = load_sitl_config()
 VEHICLE = CONFIG.vehicle
 PLUS = Mixer(VEHICLE)
 X = Mixer(dataclasses.replace(VEHICLE, frame="x"))

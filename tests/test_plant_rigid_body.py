@@ -7,12 +7,12 @@ import dataclasses
 import numpy as np
 import pytest
 
-from stwind_companion.config import load_config
+from sitl.config import load_sitl_config
 from stwind_companion.frames import GRAVITY_M_S2, rotation_from_quaternion
 
 from sitl.plant.rigid_body import RigidBody
 
-VEHICLE = dataclasses.replace(load_config().vehicle, inertia_kg_m2=(0.03, 0.05, 0.07))  # asymmetric
+VEHICLE = dataclasses.replace(load_sitl_config().vehicle, inertia_kg_m2=(0.03, 0.05, 0.07))  # asymmetric
 
 
 def _tumbling_body(rotor_momentum: float, dt: float, duration_s: float) -> tuple[RigidBody, list[np.ndarray]]:

@@ -8,14 +8,14 @@ import math
 import numpy as np
 import pytest
 
-from stwind_companion.config import load_config
+from sitl.config import load_sitl_config
 from stwind_companion.control.types import VehicleState
 from stwind_companion.frames import euler_from_quaternion, quaternion_from_euler
 
 from sitl.plant import ConstantForce, ForceWind, SimulatedQuadrotor
 from sitl.plant.sensors import NoisyEstimator
 
-CONFIG = load_config()
+CONFIG = load_sitl_config()
 RATE = CONFIG.sim.physics_rate_hz
 DT = 1.0 / RATE
 
@@ -161,4 +161,4 @@ def test_telemetry_faster_than_physics_is_a_config_error():
     from stwind_companion.config import ConfigError
 
     with pytest.raises(ConfigError, match="sim.telemetry_rate_hz"):
-        load_config(overrides={"sim": {"telemetry_rate_hz": 2.0 * RATE}})
+        load_sitl_config(overrides={"sim": {"telemetry_rate_hz": 2.0 * RATE}})

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from stwind_companion.config import load_config
+from sitl.config import load_sitl_config
 
 from sitl.plant.wind import (
     AdjustableForce,
@@ -24,7 +24,7 @@ from sitl.plant.wind import (
     make_dryden,
 )
 
-CONFIG = load_config()
+CONFIG = load_sitl_config()
 F = (1.0, -4.0, 0.5)
 
 

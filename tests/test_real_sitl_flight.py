@@ -2,6 +2,10 @@
 check, the paper circle in three winds, the flight's own DataFlash log through replay,
 a pilot taking over, and a wind ramp that the alarm must land before LAND loses.
 
+The companion's config is a user's minimal profile, ``vehicle: {mass_kg: 3.0}``
+(``COMPANION_3KG``): thrust limits and the wind-alarm levels follow from the mass and
+the ANGLE_MAX the firmware reports.
+
 Every figure is in vehicle time, from the companion's flight log and SITL's telemetry.
 """
 
@@ -27,7 +31,7 @@ CIRCLE_WINDS_M_S = (0.0, 5.0, 9.2)
 CIRCLE_ANGLE_MAX_CDEG = 4500
 """9.2 m/s needs 26 deg of lean on this frame (reference flights of ArduCopter's own
 position controller), 85 % of LAND's capacity at the stock 30 deg: a user flying in it
-raises ANGLE_MAX, and the alarm sits at 75 % of the capacity that gives."""
+raises ANGLE_MAX, and the capacity-relative alarm follows (63 % of 29.4 N: 18.6 N)."""
 
 
 def capacity_n(angle_max_cdeg: float) -> float:
@@ -35,9 +39,11 @@ def capacity_n(angle_max_cdeg: float) -> float:
     return SITL_MASS_KG * GRAVITY * math.tan(math.radians(angle_max_cdeg / 100.0))
 
 
-def alarm_levels(angle_max_cdeg: float) -> dict:
-    cap = capacity_n(angle_max_cdeg)
-    return {"alarm": {"warn_force_n": round(0.62 * cap, 2), "alarm_force_n": round(0.72 * cap, 2)}}
+def alarm_level_n(config_path, angle_max_cdeg: float) -> float:
+    """The alarm level the companion sets on connect from the firmware's ANGLE_MAX."""
+    from stwind_companion.config import load_config
+
+    return load_config(config_path).alarm.levels_n(SITL_MASS_KG, math.radians(angle_max_cdeg / 100.0))[1]
 
 
 @pytest.fixture(scope="module")
@@ -53,7 +59,7 @@ def circle_flights(arducopter_binary, real_sitl_netns, tmp_path_factory):
             params = {**SITL_PARAMS, "SIM_WIND_SPD": wind, "ANGLE_MAX": CIRCLE_ANGLE_MAX_CDEG}
             sitl = ArduCopterSitl(arducopter_binary, work / "sitl", params, speedup=_speedup())
             with sitl:
-                config = write_config(work, COMPANION_3KG, alarm_levels(CIRCLE_ANGLE_MAX_CDEG))
+                config = write_config(work, COMPANION_3KG)
                 run = start_companion(work, sitl.url(0), config, "--engage", "auto", "--mission", "circle",
                                       speedup=_speedup())
                 try:
@@ -128,14 +134,15 @@ def test_dataflash_log_replays_to_the_live_estimate(circle_flights, tmp_path):
 
 
 def test_check_against_the_real_firmware(real_sitl, tmp_path):
-    """GUID_OPTIONS 0 gives FAIL with the fix; 8 with a healthy EKF gives PASS."""
+    """GUID_OPTIONS 0 gives FAIL with the fix; 8 with a healthy EKF gives PASS with only the
+    mass configured; an alarm level LAND cannot hold at the firmware's ANGLE_MAX FAILs."""
     sitl = real_sitl({**SITL_PARAMS, "GUID_OPTIONS": 0})
     gcs = ground_station(sitl, serial=0)  # starts SITL's clock
     assert gcs.recv("STATUSTEXT", timeout_s=120.0 / _speedup() + 30.0,
                     condition=lambda m: EKF_READY_TEXT in m.text) is not None, gcs.texts
     config = write_config(tmp_path, COMPANION_3KG, {"logging": {"log_dir": str(tmp_path / "logs")}})
 
-    def check():
+    def check(config=config):
         done = subprocess.run([sys.executable, "-m", "stwind_companion.cli", "-q", "check", "--connect", sitl.url(1),
                                "--config", str(config), "--time-scale", f"{_speedup():g}", "--json"],
                               capture_output=True, text=True, timeout=120)
@@ -152,7 +159,21 @@ def test_check_against_the_real_firmware(real_sitl, tmp_path):
     failed = {n: i for n, i in items.items() if i["status"] == "FAIL"}
     assert code == 0 and not failed, failed
     assert items["GUID_OPTIONS"]["status"] == "PASS" and items["ANGLE_MAX"]["status"] == "PASS"
-    assert items["ANGLE_MAX"]["detail"].startswith("30 deg")
+    assert items["ANGLE_MAX"]["detail"].startswith("30 deg: LAND holds 17.0 N") and "wind alarm at 10.73 N" in items["ANGLE_MAX"]["detail"]
+    profile = items["vehicle profile"]
+    assert profile["status"] == "PASS" and "MOT_SPIN_MIN 0.15" in profile["detail"], profile
+    assert "MOT_THST_HOVER 0.39" in profile["detail"] and "implies thrust-to-weight 2.56" in profile["detail"], profile
+    # a fixed alarm level at a lowered ANGLE_MAX: LAND holds 7.9 N at 15 deg, not the 13 N
+    (tmp_path / "fixed").mkdir()
+    fixed = write_config(tmp_path / "fixed", COMPANION_3KG, {"logging": {"log_dir": str(tmp_path / "logs")},
+                                                             "alarm": {"warn_force_n": 11.0, "alarm_force_n": 13.0}})
+    assert gcs.set_param("ANGLE_MAX", 1500) == 1500.0
+    code, items = check(fixed)
+    assert code != 0 and items["ANGLE_MAX"]["status"] == "FAIL", items["ANGLE_MAX"]
+    assert items["ANGLE_MAX"]["detail"].startswith("15 deg: LAND holds 7.9 N"), items["ANGLE_MAX"]
+    assert "raise ANGLE_MAX to 31 deg" in items["ANGLE_MAX"]["fix"] and "alarm.alarm_force_n to 5.9 N" in items["ANGLE_MAX"]["fix"]
+    code, items = check()  # the capacity-relative default follows it
+    assert code == 0 and items["ANGLE_MAX"]["status"] == "PASS", items["ANGLE_MAX"]
 
 
 def _fly_with_ground_station(real_sitl, tmp_path, params: dict, config_layers: tuple, mission: str, pilot,
@@ -217,7 +238,6 @@ def test_wind_ramp_alarm_lands_before_land_is_overpowered(real_sitl, tmp_path):
     LAND confirmed, touchdown reported, and all of it while the wind force stays below
     what LAND holds at the stock ANGLE_MAX, m g tan(30 deg) = 17 N."""
     angle_max = 3000
-    levels = alarm_levels(angle_max)
     ramp: dict = {}
 
     def pilot(gcs, t, msg):
@@ -232,7 +252,9 @@ def test_wind_ramp_alarm_lands_before_land_is_overpowered(real_sitl, tmp_path):
 
     run, _ = _fly_with_ground_station(
         real_sitl, tmp_path, {**SITL_PARAMS, "SIM_WIND_SPD": 6.0, "ANGLE_MAX": angle_max},
-        (levels, {"mission": {"hover": {"duration_s": 200.0}}}), "hover", pilot)
+        ({"mission": {"hover": {"duration_s": 200.0}}},), "hover", pilot)
+    level = alarm_level_n(tmp_path / "companion.yaml", angle_max)
+    assert level == pytest.approx(0.631253 * capacity_n(angle_max))   # 10.7 N, from the mass alone
     c = run.cycles()
     events = run.events()
     texts = [(float(e["time_s"]), e["text"]) for e in events if e["time_s"]]
@@ -241,7 +263,7 @@ def test_wind_ramp_alarm_lands_before_land_is_overpowered(real_sitl, tmp_path):
     land_t = next(t for t, x in texts if x == "LAND confirmed by HEARTBEAT")
     touchdown_t = next(t for t, x in texts if x.startswith("touchdown at"))
     assert warn_t < alarm_t <= land_t < touchdown_t
-    above = c["wind_n"] > levels["alarm"]["alarm_force_n"]
+    above = c["wind_n"] > level
     t = c["time_s"]
     # the start of the last uninterrupted run above the level before the alarm
     idx = np.flatnonzero(~above & (t < alarm_t))

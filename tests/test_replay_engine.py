@@ -145,20 +145,27 @@ def test_alarm_thresholds_scaling():
         return alarm_thresholds(cfg, 3.0, params, [])
 
     a = CONFIG.alarm
+    warn, alarm = a.levels_n(CONFIG.vehicle.mass_kg, math.radians(30.0))  # the config's vehicle at the default 30 deg
     none = scaled("none", {})
-    assert (none.warn_force_n, none.alarm_force_n, none.factor) == (a.warn_force_n, a.alarm_force_n, 1.0)
+    assert (none.warn_force_n, none.alarm_force_n, none.factor) == (warn, alarm, 1.0)
     mass = scaled("mass", {})
-    assert mass.alarm_force_n / 3.0 == pytest.approx(a.alarm_force_n / CONFIG.vehicle.mass_kg)
+    assert mass.alarm_force_n / 3.0 == pytest.approx(alarm / CONFIG.vehicle.mass_kg)
     cap = scaled("capacity", {"ANGLE_MAX": 3000.0})
-    own_capacity = CONFIG.vehicle.weight_n * math.tan(CONFIG.limits.angle_max_rad)
     assert cap.capacity_n == pytest.approx(3.0 * GRAVITY_M_S2 * math.tan(math.radians(30.0)))
-    assert cap.alarm_force_n / cap.capacity_n == pytest.approx(a.alarm_force_n / own_capacity)
+    assert cap.alarm_force_n / cap.capacity_n == pytest.approx(a.alarm_fraction)
     assert scaled("capacity", {"ATC_ANGLE_MAX": 45.0}).angle_max_deg == pytest.approx(45.0)
+    # fixed levels in N: fractions of the config's vehicle at its own tilt limit
+    fixed = replace_in(replace_in(CONFIG, "alarm.warn_force_n", 5.5), "alarm.alarm_force_n", 6.5)
+    fixed_cap = alarm_thresholds(replace_in(fixed, "replay.threshold_scaling", "capacity"), 3.0, {"ANGLE_MAX": 3000.0}, [])
+    own_capacity = CONFIG.vehicle.weight_n * math.tan(CONFIG.limits.angle_max_rad)
+    assert fixed_cap.alarm_force_n / fixed_cap.capacity_n == pytest.approx(6.5 / own_capacity)
+    assert alarm_thresholds(replace_in(fixed, "replay.threshold_scaling", "none"), 3.0, {}, []).alarm_force_n == 6.5
 
 
 @pytest.fixture(scope="module")
 def synthetic_result():
-    cfg = replace_in(CONFIG, "replay.threshold_scaling", "none")
+    # the paper vehicle's levels in N (5.5 / 6.5 N), whatever the log's ANGLE_MAX
+    cfg = load_config(overrides={"replay": {"threshold_scaling": "none"}, "alarm": {"warn_force_n": 5.5, "alarm_force_n": 6.5}})
     return replay_flight(synthetic_flight(), cfg, MASS, "test")
 
 

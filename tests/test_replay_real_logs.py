@@ -137,7 +137,8 @@ def test_phases_modes_and_flying_follow_the_autopilot(replays):
 def test_unscaled_thresholds_fire_warning_in_the_hold_and_alarm_in_the_circle(replays):
     """With the 1.05 kg vehicle's newtons (5.5 / 6.5 N) on a 3 kg vehicle, the 6 N hold
     warns and the circle's downwind peaks (7.8 N) alarm: the reason for threshold_scaling."""
-    config = replace_in(CONFIG, "replay.threshold_scaling", "none")
+    config = load_config(overrides={"replay": {"threshold_scaling": "none"},
+                                    "alarm": {"warn_force_n": 5.5, "alarm_force_n": 6.5}})
     result = replay_flight(read_log(DATA / "w5" / "00000001.BIN", config), config, MASS_KG, "test")
     th = result.thresholds
     assert (th.warn_force_n, th.alarm_force_n) == (5.5, 6.5)

@@ -20,11 +20,12 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink  # noqa: E402
 from sitl.plant.wind import DragModel, ForceWind, RampForce  # noqa: E402
 from sitl.server import FakeAutopilot  # noqa: E402
 from sitl_client import Client, fast_config  # noqa: E402
-from stwind_companion.config import replace_in  # noqa: E402
+from stwind_companion.config import load_config, replace_in  # noqa: E402
 from stwind_companion.replay import replay_log  # noqa: E402
 from stwind_companion.replay.summary import summarize  # noqa: E402
 
-CONFIG = fast_config()
+PLANT = fast_config()
+CONFIG = load_config()
 DURATION_S = 30.0
 STREAMS_HZ = {
     mavlink.MAVLINK_MSG_ID_LOCAL_POSITION_NED: 50.0,
@@ -40,8 +41,8 @@ STREAMS_HZ = {
 @pytest.fixture(scope="module")
 def sitl_tlog(tmp_path_factory):
     path = tmp_path_factory.mktemp("sitl") / "flight.tlog"
-    wind = ForceWind(RampForce((0.0, 3.0, 0.0), 5.0, 2.0), DragModel.from_config(CONFIG.sim.drag))
-    with FakeAutopilot(CONFIG, speedup=10.0, airborne=True, wind=wind, noise=True, seed=4) as fa, path.open("wb") as out:
+    wind = ForceWind(RampForce((0.0, 3.0, 0.0), 5.0, 2.0), DragModel.from_config(PLANT.sim.drag))
+    with FakeAutopilot(PLANT, speedup=10.0, airborne=True, wind=wind, noise=True, seed=4) as fa, path.open("wb") as out:
         client = Client(fa.port)
         try:
             for msg_id, hz in STREAMS_HZ.items():
@@ -89,7 +90,7 @@ def test_estimate_matches_the_true_force_after_convergence(sitl_tlog):
 def test_stale_hover_of_the_fake_is_learned_and_matters(sitl_tlog):
     result, truth = truth_report(sitl_tlog)
     reported = result.flight.params["MOT_THST_HOVER"]
-    true_hover = CONFIG.vehicle.weight_n / CONFIG.vehicle.max_thrust_n
+    true_hover = PLANT.vehicle.weight_n / PLANT.vehicle.max_thrust_n
     assert abs(reported - true_hover) / true_hover > 0.05  # the fake reports a stale value
     learned = result.flight.hover_throttle / np.median(result.thrust_scale[result.flying])
     assert learned == pytest.approx(true_hover, rel=0.03)

@@ -4,6 +4,7 @@ failure names the problem and its fix."""
 from __future__ import annotations
 
 import json
+import math
 import os
 import re
 import subprocess
@@ -14,10 +15,12 @@ import pytest
 import yaml
 
 from sitl.autopilot.params import PAPER_VEHICLE_AUTOPILOT
+from sitl.config import load_sitl_config
 from sitl.server import FakeAutopilot, free_port
 from stwind_companion.cli import main
 from stwind_companion.config import load_config
-from stwind_companion.service.check import FAIL, INFO, PASS, run_check
+from stwind_companion.service import check as check_module
+from stwind_companion.service.check import FAIL, INFO, PASS, CheckReport, run_check
 
 QUICK_BOOT = {"ready_s": 0.2, "ekf_attitude_s": 0.4, "gps_detected_s": 0.6, "ekf_origin_s": 0.8, "arm_ready_s": 1.0,
               "ekf_position_s": 1.5}
@@ -71,8 +74,10 @@ def test_check_passes_against_stwind_sitl(tmp_path):
     assert sitl.returncode == 0
 
 
-def fake(autopilot: dict):
-    config = load_config(overrides={"autopilot": {"boot": QUICK_BOOT, "guid_options": 8, **PAPER_VEHICLE_AUTOPILOT, **autopilot}})
+def fake(autopilot: dict, scenario: dict = PAPER_VEHICLE_AUTOPILOT):
+    """The fake autopilot, booted: ArduCopter 4.7's defaults with GUID_OPTIONS 8, the
+    ``scenario``'s parameters (by default the paper vehicle's) and ``autopilot`` on top."""
+    config = load_sitl_config(overrides={"autopilot": {"boot": QUICK_BOOT, "guid_options": 8, **scenario, **autopilot}})
     fa = FakeAutopilot(config, ["udpin:127.0.0.1:0"], speedup=SPEEDUP).start()
     assert fa.wait_sim_time(QUICK_BOOT["ekf_position_s"] + 0.2, timeout_s=10.0)
     return fa
@@ -115,8 +120,12 @@ CASES = {
         "signing": ("the autopilot signs its messages", "set mavlink.signing_key_file")}),
     "slow link": ({"faults": {"latency_s": 0.2}}, {}, {
         "loop latency": ("limit link.latency_max_s 150 ms: the laws would limit-cycle", "use a faster link")}),
-    "ANGLE_MAX 30 deg": ({"angle_max_deg": 30.0}, {}, {
+    "fixed alarm level at ANGLE_MAX 30 deg": ({"angle_max_deg": 30.0}, {"alarm": {"warn_force_n": 5.5, "alarm_force_n": 6.5}}, {
         "ANGLE_MAX": ("30 deg: LAND holds 5.9 N", "raise ANGLE_MAX to 41 deg")}),
+    "alarm fraction above 75 %": ({}, {"alarm": {"alarm_fraction": 0.8}}, {
+        "ANGLE_MAX": ("wind alarm at 8.24 N = 80 % of it (alarm.alarm_fraction 0.8)", "set alarm.alarm_fraction to 0.75")}),
+    "ANGLE_MAX above the companion's tilt limit": ({"angle_max_deg": 60.0}, {}, {
+        "ANGLE_MAX": ("above the 8.6 N the companion itself holds at limits.angle_max_deg 40", "raise limits.angle_max_deg to 48")}),
 }
 
 
@@ -177,3 +186,52 @@ def test_check_passes_on_a_signed_link_and_reports_host_problems_without_a_vehic
     (tmp_path / "afile").write_text("")
     blocked = check(tmp_path, {"logging": {"log_dir": str(tmp_path / "afile" / "logs")}}, f"udpout:127.0.0.1:{free_port()}")
     assert blocked.item("log folder").status == FAIL and "LogsDirectory=" in blocked.item("log folder").fix
+
+
+@pytest.fixture(scope="module")
+def stock_arducopter():
+    """The fake with ArduCopter 4.7's defaults (ANGLE_MAX 30 deg, MOT_THST_HOVER 0.35 learned in
+    flight), GUID_OPTIONS 8 and its EKF healthy: what a user's vehicle boots with."""
+    fa = fake({}, scenario={})
+    yield fa
+    fa.stop()
+
+
+@pytest.mark.parametrize("mass_kg", [0.5, 1.05, 3.0, 6.0, 10.0])
+def test_default_config_with_only_a_mass_passes_against_stock_arducopter(tmp_path, stock_arducopter, mass_kg):
+    """``vehicle: {mass_kg: M}`` is the whole user config: the alarm levels follow LAND's capacity."""
+    report = check(tmp_path, {"vehicle": {"mass_kg": mass_kg}}, f"udpout:127.0.0.1:{stock_arducopter.port}")
+    assert report.ok, report.text()
+    capacity = mass_kg * 9.80665 * math.tan(math.radians(30.0))
+    angle = report.item("ANGLE_MAX").detail
+    assert angle.startswith(f"30 deg: LAND holds {capacity:.1f} N") and "= 63 % of it" in angle
+    profile = report.item("vehicle profile")
+    assert profile.status == PASS
+    for shown in ("MOT_THST_HOVER 0.35", "MOT_HOVER_LEARN 2", "MOT_THST_EXPO 0.65", "MOT_SPIN_MIN 0.15", "MOT_SPIN_MAX 0.95",
+                  "implies thrust-to-weight 2.86"):
+        assert shown in profile.detail, profile.detail
+
+
+class _Params:
+    """A vehicle answering only PARAM reads, for the profile item on its own."""
+
+    def __init__(self, **values):
+        self.values = values
+
+    def try_read_param(self, name):
+        return self.values.get(name)
+
+
+@pytest.mark.parametrize("hover, status, text", [
+    (0.9, FAIL, "implies thrust-to-weight 1.11 (max thrust 11.4 N) < 1.2"),
+    (0.6, PASS, "limits.thrust_max 18.9 N is above it (the autopilot caps the throttle at 1: vehicle.thrust_to_weight 1.67"),
+    (None, INFO, "no hover throttle"),
+])
+def test_profile_against_the_autopilots_hover_throttle(hover, status, text):
+    """A hover throttle implying thrust-to-weight < 1.2 contradicts the profile: FAIL with the fix."""
+    report = CheckReport("test")
+    check_module._profile(report, load_config(), _Params(MOT_THST_HOVER=hover, MOT_THST_EXPO=0.65))
+    item = report.item("vehicle profile")
+    assert item.status == status and text in item.detail, item
+    if status == FAIL:
+        assert "check vehicle.mass_kg (1.05 kg) is the take-off mass" in item.fix

@@ -24,6 +24,7 @@ from sitl.autopilot.params import PAPER_VEHICLE_AUTOPILOT
 from sitl.server import FakeAutopilot
 from sitl_client import FAST_BOOT
 from stwind_companion.app.runner import Flight
+from sitl.config import load_sitl_config
 from stwind_companion.config import load_config
 from stwind_companion.service import Notifier, ServiceRun
 from stwind_companion.service.notify import STATUS_MAX_CHARS
@@ -51,16 +52,18 @@ def companion_overrides(**sections) -> dict:
 
 
 def config_for(companion: dict, **autopilot):
-    return load_config(overrides={**companion, "autopilot": {"boot": dict(FAST_BOOT), **PAPER_VEHICLE_AUTOPILOT, **autopilot}})
+    """(the companion's config, the fake autopilot's) for one flight."""
+    plant = load_sitl_config(overrides={"autopilot": {"boot": dict(FAST_BOOT), **PAPER_VEHICLE_AUTOPILOT, **autopilot}})
+    return load_config(overrides=companion), plant
 
 
 class InProcess:
     """A fake autopilot and one ServiceRun-wrapped Flight in this process."""
 
     def __init__(self, tmp_path, companion: dict, notify_env: dict | None = None, *, airborne=False, speedup=None):
-        self.config = config_for(companion)
+        self.config, plant = config_for(companion)
         lockstep = speedup is None
-        self.fa = FakeAutopilot(self.config, ["udpin:127.0.0.1:0"], lockstep=lockstep, speedup=speedup,
+        self.fa = FakeAutopilot(plant, ["udpin:127.0.0.1:0"], lockstep=lockstep, speedup=speedup,
                                 airborne=airborne).start()
         self.flight = Flight(self.config, url=f"udpout:127.0.0.1:{self.fa.port}", log_dir=tmp_path / "logs",
                              time_scale=speedup or 1.0)
@@ -143,9 +146,9 @@ def test_sigterm_mid_flight_requests_land_confirms_it_and_exits_0(tmp_path):
     companion = companion_overrides(mission={"hover": {"duration_s": 120.0}}, logging={"log_dir": str(tmp_path / "logs")})
     cfg_file = tmp_path / "config.yaml"
     cfg_file.write_text(yaml.safe_dump(companion))
-    config = config_for(companion)
+    config, plant = config_for(companion)
     listener, address = NotifyListener.abstract()
-    fa = FakeAutopilot(config, ["udpin:127.0.0.1:0"], lockstep=True).start()
+    fa = FakeAutopilot(plant, ["udpin:127.0.0.1:0"], lockstep=True).start()
     env = dict(os.environ, NOTIFY_SOCKET=address, WATCHDOG_USEC="5000000")
     proc = subprocess.Popen([*hardened_companion(), "run", "--connect", f"udpout:127.0.0.1:{fa.port}",
                              "--config", str(cfg_file)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)

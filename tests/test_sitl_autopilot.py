@@ -18,7 +18,7 @@ from sitl.autopilot.motors import angle_boost
 from sitl.autopilot.params import AutopilotParameters
 from sitl.plant import SimulatedQuadrotor
 from stwind_companion import frames
-from stwind_companion.config import load_config
+from sitl.config import load_sitl_config
 
 LEVEL = (1.0, 0.0, 0.0, 0.0)
 
@@ -67,7 +67,7 @@ def test_position_target_decoding_frames_and_masks():
 
 
 def test_parameters_units_ranges_and_listeners():
-    defaults = AutopilotParameters(load_config())  # ArduCopter 4.7's defaults
+    defaults = AutopilotParameters(load_sitl_config())  # ArduCopter 4.7's defaults
     assert defaults.get("ANGLE_MAX") == 3000.0 and defaults.angle_max_deg == 30.0
     assert defaults.hover_throttle_reported == pytest.approx(0.35) and defaults.get("MOT_HOVER_LEARN") == 2
     assert defaults.get("MAV_SYSID") == 1 and "SYSID_THISMAV" not in defaults and defaults.get("MAV3_POSITION") == 0

@@ -15,7 +15,7 @@ from sitl_client import Client, fast_config, fly, latest, mavlink
 from sitl.autopilot import ParameterWind
 from sitl.server import FakeAutopilot
 from stwind_companion import frames
-from stwind_companion.config import load_config
+from sitl.config import load_sitl_config
 from stwind_companion.trajectory import Circle
 
 LEVEL = (1.0, 0.0, 0.0, 0.0)
@@ -197,7 +197,7 @@ def _native_circle(wind_m_s: float) -> tuple[float, dict]:
     circle; EKF-like noise on; errors from LOCAL_POSITION_NED as the reference script
     measured them. One flight per wind, shared by its figures."""
     if wind_m_s not in _CIRCLES:
-        cfg = load_config(SITL_3KG)
+        cfg = load_sitl_config(SITL_3KG)
         wind = ParameterWind(cfg, speed_m_s=wind_m_s, from_deg=270.0)
         with FakeAutopilot(cfg, ["udpin:127.0.0.1:0"], lockstep=True, airborne=True, noise=True, wind=wind) as fa:
             fa.call(lambda: fa.firmware.params.set("SIM_WIND_T", 1))  # full strength at 2 m, as flown on the real SITL

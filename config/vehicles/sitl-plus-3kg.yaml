@@ -2,13 +2,14 @@
 # as a plant for the fake autopilot:
 #
 #     stwind-sitl --config config/vehicles/sitl-plus-3kg.yaml --connect ...
-#     stwind-companion sim --config config/vehicles/sitl-plus-3kg.yaml ...
+#     stwind-companion sim --vehicle sitl-plus-3kg ...     (companion: vehicle.mass_kg 3.0)
 #
-# Overrides config/default.yaml. Sources: libraries/SITL/SIM_Frame.h/.cpp (default_model,
+# A simulator config (sitl.config), layered on sitl/defaults.yaml. Sources: libraries/SITL/SIM_Frame.h/.cpp (default_model,
 # Frame::init), SIM_Motor.cpp (Motor::setup_params, calculate_forces, calc_thrust) at the
 # ArduPilot commit of the prebuilt binary, and figures measured on that binary.
-# The companion's own config for this vehicle is separate (its vehicle.mass_kg 3.0 and
-# its thrust limits): this file is the truth the fake flies, not what the companion knows.
+# The companion's own config for this vehicle is separate, and only its mass:
+#     vehicle: {mass_kg: 3.0}
+# this file is the truth the fake flies, not what the companion knows.
 
 vehicle:
   mass_kg: 3.0                      # SIM_Frame default_model.mass
@@ -59,12 +60,3 @@ autopilot:
   mot_thst_hover: 0.39              # MOT_THST_HOVER as the real SITL reports it at boot
   mot_hover_learn: 2                # MOT_HOVER_LEARN 2: learned in flight, as on the real SITL
 
-# The companion's side when this file configures both (stwind-companion sim / demo):
-limits:
-  thrust_min_n: 2.0                 # N
-  thrust_max_n: 54.0                # N, well below T_max 80 N: headroom for the attitude loop
-
-alarm:
-  # LAND holds m g tan(ANGLE_MAX 30 deg) = 17.0 N: warning at 65 %, alarm at 76 % of it.
-  warn_force_n: 11.0
-  alarm_force_n: 13.0

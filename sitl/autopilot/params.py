@@ -39,9 +39,10 @@ STREAM_RATE_GROUPS = ("RAW_SENS", "EXT_STAT", "RC_CHAN", "RAW_CTRL", "POSITION",
 """GCS_MAVLINK's stream-rate parameters, MAVn_<group> (Hz, 0 = off), in ``streams`` order."""
 PAPER_VEHICLE_AUTOPILOT = {"angle_max_deg": 45.0, "mot_thst_hover": 0.54, "mot_hover_learn": 0}
 """``autopilot`` overrides of the scenarios flown with the paper's 1.05 kg vehicle (the
-demo and the tests built on it): ANGLE_MAX 45 deg, so LAND holds m g tan(45) = 10.3 N,
-above the 6.5 N wind alarm; MOT_THST_HOVER 0.54 against the plant's true 0.49, and never
-learned, so a companion that trusts the reported hover throttle is caught."""
+demo and the tests built on it), not the fake's defaults (ArduCopter's): ANGLE_MAX 45 deg
+as in ``config/vehicles/paper-quad.yaml``, so LAND holds m g tan(45) = 10.3 N and the
+capacity-relative wind alarm sits at 6.5 N; MOT_THST_HOVER 0.54 against the plant's true
+0.49, and never learned, so a companion that trusts the reported hover throttle is caught."""
 
 
 @dataclass
@@ -149,6 +150,11 @@ class AutopilotParameters(ParameterTable):
                 Parameter("MOT_THST_EXPO", REAL32, ap.mot_thst_expo, 0.0, 0.95),
                 Parameter("MOT_SPOOL_TIME", REAL32, ap.spool_time_s, 0.0, 2.0),
                 Parameter("MOT_HOVER_LEARN", INT8, ap.mot_hover_learn, 0, 2),
+                # Reported with ArduCopter's defaults, not modelled: the plant's thrust curve
+                # starts at zero (sim.thrust_expo), there is no spin-up threshold.
+                Parameter("MOT_SPIN_ARM", REAL32, 0.10, 0.0, 0.2),
+                Parameter("MOT_SPIN_MIN", REAL32, 0.15, 0.0, 0.3),
+                Parameter("MOT_SPIN_MAX", REAL32, 0.95, 0.9, 1.0),
                 Parameter("ARMING_CHECK", INT32, 1, 0, 2**20),
                 Parameter("FS_EKF_THRESH", REAL32, ap.fs_ekf_thresh, 0.6, 1.0),
                 Parameter("SIM_WIND_SPD", REAL32, speed, 0.0, 50.0),

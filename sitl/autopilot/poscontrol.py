@@ -1,7 +1,7 @@
 """The fake firmware's own position controller: ArduCopter's AC_PosControl.
 
 The cascade per axis is the project's :class:`~stwind_companion.control.laws.PidAxis`
-(position P -> velocity PID with feed-forward, PSC_* gains from ``controller.pid``, the
+(position P -> velocity PID with feed-forward, PSC_* gains from ``autopilot.psc``, the
 same as the real SITL reports: PSC_POSXY_P 1, PSC_VELXY_P 2 / I 1 / D 0.25, FLTE / FLTD
 5 Hz), with the horizontal velocity error low-passed before it (AC_PID_2D's FLTE). What
 is ArduCopter's own here too is how the horizontal acceleration demand becomes an attitude
@@ -15,7 +15,7 @@ further and further, whereas ArduCopter keeps leaning what it leaned in the air 
 its land detector checks against 15 deg, ``ArduCopter/land_detector.cpp``).
 
 The thrust is m (g - a_z) / (cos phi cos theta) of the measured attitude, clamped to
-``limits``; the integrators do not grow into a limit (``AC_PosControl``'s
+``autopilot.psc``'s fractions of the plant's max thrust (the throttle range); the integrators do not grow into a limit (``AC_PosControl``'s
 ``_limit_vector``).
 """
 
@@ -52,10 +52,10 @@ class PositionController:
     """AC_PosControl: position/velocity targets -> lean angles and collective thrust."""
 
     def __init__(self, config, angle_max_deg: float):
-        p = config.controller.pid
+        p = config.autopilot.psc
         self.mass_kg = config.vehicle.mass_kg
-        self.thrust_min_n = config.limits.thrust_min_n
-        self.thrust_max_n = config.limits.thrust_max_n
+        self.thrust_min_n = p.thrust_min_fraction * config.vehicle.max_thrust_n
+        self.thrust_max_n = p.thrust_max_fraction * config.vehicle.max_thrust_n
         self.angle_max_rad = math.radians(angle_max_deg)
         self.accel_max_m_s2 = GRAVITY_M_S2 * math.tan(self.angle_max_rad)
         self.x_law = PidAxis(p.pos_xy_p, p.vel_xy_p, p.vel_xy_i, p.vel_xy_d, p.vel_xy_imax_m_s2, p.vel_xy_filter_hz)

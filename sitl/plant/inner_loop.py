@@ -23,7 +23,7 @@ from __future__ import annotations
 import math
 
 from stwind_companion import frames
-from stwind_companion.config import ArduAttitudeGains, Config, PaperAttitudeGains
+from sitl.config import ArduAttitudeGains, PaperAttitudeGains, SitlConfig
 from stwind_companion.control.smc import switch
 
 from sitl.plant.motors import NO_LIMITS, Mixer, MixerLimits, ThrustCurve
@@ -262,7 +262,7 @@ class PaperStaAttitudeController:
         )
 
 
-def make_attitude_controller(config: Config, mixer: Mixer, dt: float):
+def make_attitude_controller(config: SitlConfig, mixer: Mixer, dt: float):
     """The controller ``sim.inner_loop`` names."""
     if config.sim.inner_loop == "paper-sta":
         return PaperStaAttitudeController(config.sim.paper_attitude, config.vehicle.inertia_kg_m2, dt)
@@ -279,7 +279,7 @@ class InnerLoop:
     autopilot's idea of MOT_THST_EXPO, normally the ESC's true expo) into actuator values.
     """
 
-    def __init__(self, config: Config, mixer: Mixer, dt: float, initial_quaternion, throttle: float):
+    def __init__(self, config: SitlConfig, mixer: Mixer, dt: float, initial_quaternion, throttle: float):
         self.dt = dt
         self.mixer = mixer
         self.controller = make_attitude_controller(config, mixer, dt)

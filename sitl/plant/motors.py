@@ -46,7 +46,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from stwind_companion.config import VehicleConfig
+from sitl.config import VehicleConfig
 
 # (x / l, y / l, spin s_i) per rotor, in motor-number order 1..4 (see module docstring).
 _SQRT_HALF = math.sqrt(0.5)

@@ -20,7 +20,7 @@ import math
 from dataclasses import dataclass
 
 from stwind_companion import frames
-from stwind_companion.config import Config
+from sitl.config import SitlConfig
 
 from sitl.plant.inner_loop import InnerLoop
 from sitl.plant.motors import Mixer, Motors, ThrustCurve
@@ -60,7 +60,7 @@ class SimulatedQuadrotor:
     ``wind=None`` is calm air.
     """
 
-    def __init__(self, config: Config, wind: WindModel | None, noise: bool, seed: int,
+    def __init__(self, config: SitlConfig, wind: WindModel | None, noise: bool, seed: int,
                  initial_position_ned=(0.0, 0.0, -2.0), initial_yaw: float = 0.0, on_ground: bool = False):
         vehicle, sim = config.vehicle, config.sim
         position = tuple(float(c) for c in initial_position_ned)

@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import math
 
-from stwind_companion.config import VehicleConfig
+from sitl.config import VehicleConfig
 from stwind_companion.frames import GRAVITY_M_S2
 
 # (weight in the velocity sum, weight in the position sum, advance to the next stage as a

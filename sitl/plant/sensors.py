@@ -42,7 +42,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from stwind_companion import frames
-from stwind_companion.config import NoiseConfig
+from sitl.config import NoiseConfig
 from stwind_companion.control.types import VehicleState
 
 Vec3 = tuple[float, float, float]

@@ -27,7 +27,7 @@ from typing import Protocol
 import numpy as np
 
 from stwind_companion import frames
-from stwind_companion.config import DragConfig
+from sitl.config import DragConfig
 
 Vec3 = tuple[float, float, float]
 ZERO: Vec3 = (0.0, 0.0, 0.0)

@@ -61,7 +61,8 @@ from sitl.server.handler import PARAM_INDEX_AFTER_SET, MessageHandler
 from sitl.server.links import FaultSettings, Link
 from sitl.autopilot.params import stream_rate_name
 from sitl.server.telemetry import MAX_STREAM_RATE_HZ, STREAM_GROUPS, STREAM_RATE_GROUP, Home, StreamSchedule, Telemetry
-from stwind_companion.config import ConfigError, load_config, replace_in
+from sitl.config import load_sitl_config
+from stwind_companion.typedconfig import ConfigError, replace_in
 
 logger = logging.getLogger(__name__)
 
@@ -99,8 +100,8 @@ def parse_signing_key(text: str) -> bytes | None:
 class FakeAutopilot:
     """A simulated ArduCopter vehicle speaking MAVLink 2 on one or more links.
 
-    ``config`` (default: :func:`load_config`) supplies the vehicle, plant and
-    ``autopilot`` section. ``links`` are pymavlink URLs (port 0 = a free one, see
+    ``config`` (a :class:`~sitl.config.SitlConfig`, default: :func:`~sitl.config.load_sitl_config`)
+    supplies the plant (``vehicle``, ``sim``) and the ``autopilot`` section. ``links`` are pymavlink URLs (port 0 = a free one, see
     :attr:`ports`). ``wind``: a plant wind model (default: a
     :class:`~sitl.autopilot.sim_wind.ParameterWind`, calm, driven by the SIM_WIND_*
     parameters). ``airborne`` starts hovering at ``initial_position_ned`` in GUIDED,
@@ -126,15 +127,12 @@ class FakeAutopilot:
         signing_key: bytes | None = None,
         on_step: Callable[["FakeAutopilot"], None] | None = None,
     ):
-        config = config if config is not None else load_config()
+        config = config if config is not None else load_sitl_config()
         if home is not None:
             if len(home) != 3 or not all(math.isfinite(float(c)) for c in home):
                 raise ConfigError(f"home must be LAT,LON,ALT (3 finite numbers), got {home!r}")
             config = replace_in(config, "autopilot.home", tuple(float(c) for c in home))
         ap = config.autopilot
-        steps = config.sim.physics_rate_hz / ap.loop_rate_hz
-        if abs(steps - round(steps)) > 1e-9:
-            raise ConfigError("autopilot.loop_rate_hz must divide sim.physics_rate_hz")
         if speedup is not None and not (speedup > 0.0):
             raise ConfigError(f"speed-up must be > 0, got {speedup}")
         self.config = config

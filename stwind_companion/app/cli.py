@@ -30,7 +30,8 @@ def register(sub) -> None:
     mode.add_argument("--speedup", type=float, default=None, metavar="N", help="simulator at N x real time")
     mode.add_argument("--lockstep", action="store_true", help="simulator in lock-step with the companion (default)")
     p.add_argument("--out", metavar="DIR", default="stwind-demo", help="log folder parent (default: ./stwind-demo)")
-    p.add_argument("--config", metavar="FILE", default=None)
+    p.add_argument("--config", metavar="FILE", default=None, help="the companion's config over config/default.yaml")
+    add_plant_arguments(p)
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.set_defaults(func=demo_main)
 
@@ -38,6 +39,12 @@ def register(sub) -> None:
     p.add_argument("log_dir", metavar="LOG_DIR")
     p.add_argument("--out", metavar="FILE.png", default=None, help="default: LOG_DIR/flight.png")
     p.set_defaults(func=plot_main)
+
+
+def add_plant_arguments(p) -> None:
+    from stwind_companion.simulation.cli import add_plant_arguments as add
+
+    add(p)
 
 
 def run_main(args) -> int:

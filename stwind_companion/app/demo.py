@@ -23,6 +23,8 @@ import sys
 import time
 from pathlib import Path
 
+from stwind_companion.simulation.configs import DEFAULT_VEHICLE, check_pair, load_plant
+
 log = logging.getLogger(__name__)
 
 DEMO_MISSION_S = 60.0
@@ -118,21 +120,35 @@ def check_demo(summary: dict, alarm_force_n: float) -> list[str]:
     return problems
 
 
-def run_demo(speedup: float | None = None, out_dir: str | Path = "stwind-demo", config_path=None,
-             on_status=None, plot: bool = True) -> tuple[int, dict]:
-    """Fly the demo; returns (exit status, summary). Lock-step unless ``speedup`` is given."""
+def demo_configs(config_path=None, vehicle: str = DEFAULT_VEHICLE, sitl_config_path=None):
+    """(companion config, simulator config) of the demo.
+
+    The paper's vehicle (the default preset, ANGLE_MAX 45 deg so LAND holds the 8 N the
+    wind ramps to) flies with the scenario's stale, never-learned MOT_THST_HOVER the
+    companion must not trust (``PAPER_VEHICLE_AUTOPILOT``). Another vehicle, or a
+    ``sitl_config_path`` given, flies the preset and that file as they are.
+    """
     from sitl.autopilot.params import PAPER_VEHICLE_AUTOPILOT
+    from stwind_companion.config import load_config
+
+    cfg = load_config(config_path, overrides=DEMO_OVERRIDES)
+    stale_hover = vehicle == DEFAULT_VEHICLE and sitl_config_path is None
+    plant = load_plant(vehicle, sitl_config_path, overrides={"autopilot": PAPER_VEHICLE_AUTOPILOT} if stale_hover else None)
+    check_pair(cfg, plant)
+    return cfg, plant
+
+
+def run_demo(speedup: float | None = None, out_dir: str | Path = "stwind-demo", config_path=None,
+             on_status=None, plot: bool = True, vehicle: str = DEFAULT_VEHICLE, sitl_config_path=None) -> tuple[int, dict]:
+    """Fly the demo; returns (exit status, summary). Lock-step unless ``speedup`` is given."""
     from sitl.server import FakeAutopilot
     from stwind_companion.app.plot import plot_flight
     from stwind_companion.app.runner import Flight
-    from stwind_companion.config import load_config
 
-    # The paper's vehicle: ANGLE_MAX 45 deg so LAND holds the 8 N the wind ramps to, and a
-    # stale, never-learned MOT_THST_HOVER the companion must not trust.
-    cfg = load_config(config_path, overrides={"autopilot": PAPER_VEHICLE_AUTOPILOT, **DEMO_OVERRIDES})
+    cfg, plant = demo_configs(config_path, vehicle, sitl_config_path)
     wind = MissionWind(demo_wind_profile())
     wall0 = time.monotonic()
-    autopilot = FakeAutopilot(cfg, links=["udpin:127.0.0.1:0"], lockstep=speedup is None, speedup=speedup, wind=wind)
+    autopilot = FakeAutopilot(plant, links=["udpin:127.0.0.1:0"], lockstep=speedup is None, speedup=speedup, wind=wind)
     flight = None
     try:
         autopilot.start()
@@ -145,10 +161,11 @@ def run_demo(speedup: float | None = None, out_dir: str | Path = "stwind-demo", 
         autopilot.stop()
     summary["autopilot"] = autopilot.stats()
     summary["wall_time_s"] = time.monotonic() - wall0
-    summary.update(_alarm_delay(flight, wind, cfg.alarm.alarm_force_n))
+    alarm_level = flight.supervisor.alarm.alarm_force_n if flight is not None and flight.supervisor is not None else math.nan
+    summary.update(_alarm_delay(flight, wind, alarm_level))
     if plot and flight is not None:
         summary["figure"] = str(plot_flight(flight.folder))
-    problems = check_demo(summary, cfg.alarm.alarm_force_n)
+    problems = check_demo(summary, alarm_level)
     summary["problems"] = problems
     if flight is not None:
         flight.flight_log.write_summary(summary)
@@ -207,7 +224,8 @@ def main(args) -> int:
         elif not args.json:
             print(line, flush=True)
 
-    code, summary = run_demo(speedup=args.speedup, out_dir=args.out, config_path=args.config, on_status=status)
+    code, summary = run_demo(speedup=args.speedup, out_dir=args.out, config_path=args.config, on_status=status,
+                             vehicle=args.vehicle, sitl_config_path=args.sitl_config)
     if live:
         print()
     if args.json:

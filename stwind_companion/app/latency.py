@@ -94,6 +94,8 @@ def measure_loop_latency(config=None, samples: int = 2000, rate_hz: float = 200.
     """Median and p99 (us) of the companion's loop latency over loopback; see the module."""
     from stwind_companion.app.flightlog import FlightLog
     from stwind_companion.app.mission import load_mission
+    from stwind_companion.alarm import ANGLE_MAX_UNREAD_DEG
+    from stwind_companion.app.runner import DEFAULT_HOVER_THROTTLE
     from stwind_companion.app.supervisor import Supervisor
     from stwind_companion.config import load_config, replace_in
     from stwind_companion.control import make_controller
@@ -106,10 +108,10 @@ def measure_loop_latency(config=None, samples: int = 2000, rate_hz: float = 200.
         flight_log = FlightLog(Path(tmp))
         vehicle = VehicleLink.open(config, f"udpin:127.0.0.1:{port}", tlog_path=flight_log.tlog_path)
         try:
-            # The peer stands for the fake autopilot's default vehicle (its ANGLE_MAX, a stale hover).
+            # The peer stands for an autopilot with ArduCopter's defaults (ANGLE_MAX 30 deg, MOT_THST_HOVER).
             sup = Supervisor(config, vehicle, make_controller(controller or config.controller.name, config),
-                             load_mission(config, "hover"), hover_throttle=config.autopilot.mot_thst_hover,
-                             autopilot_angle_max_rad=math.radians(config.autopilot.angle_max_deg), flight_log=flight_log)
+                             load_mission(config, "hover"), hover_throttle=DEFAULT_HOVER_THROTTLE,
+                             autopilot_angle_max_rad=math.radians(ANGLE_MAX_UNREAD_DEG), flight_log=flight_log)
             last_position: dict = {}
             vehicle.message_hooks.append(
                 lambda m: last_position.__setitem__("t", m._timestamp) if m.get_type() == "LOCAL_POSITION_NED" else None)

@@ -158,13 +158,13 @@ class Flight:
             "url": self.url, "mission": self.mission.name, "controller": self.controller_name,
             "log_folder": str(self.folder), "wall_time_s": time.monotonic() - self.wall_start,
             "connect": asdict(self.info) if self.info else None,
-            "alarm_levels_n": {"warn": self.config.alarm.warn_force_n, "alarm": self.config.alarm.alarm_force_n},
         }
         if sup is not None:
             o = sup.outcome
             out["outcome"] = asdict(o)
             out["thrust_scale"] = sup.thrust.scale
-            out["metrics"] = flight_metrics(sup.record, self.config.alarm.alarm_force_n)
+            out["alarm_levels_n"] = {"warn": sup.alarm.warn_force_n, "alarm": sup.alarm.alarm_force_n}
+            out["metrics"] = flight_metrics(sup.record, sup.alarm.alarm_force_n)
             out["setpoints_sent"] = self.vehicle.setpoints_sent
             out["telemetry_rejected"] = dict(self.vehicle.decoder.rejected)
             out["link"] = dict(self.vehicle.link.counters)

@@ -146,7 +146,7 @@ class Supervisor:
         self.thrust = ThrustScale(config, hover_throttle)
         self.encoder = SetpointEncoder.from_config(config, self.thrust.mapping)
         self.monitor = WindMonitor(config)
-        self.alarm = WindAlarm.from_config(config)
+        self.alarm = WindAlarm.from_config(config, autopilot_angle_max_rad)
         self.outcome = FlightOutcome()
         self.record = TrackingRecord()
         self.state = FlightState.CONNECTING
@@ -279,8 +279,8 @@ class Supervisor:
             log.warning("autopilot ANGLE_MAX unknown: cannot check the alarm level against its LAND capacity")
             return
         capacity = land_capacity_n(self.config.vehicle.mass_kg, angle_max_rad)
-        if self.config.alarm.alarm_force_n > CAPACITY_MARGIN * capacity:
-            self._event("config", f"wind alarm {self.config.alarm.alarm_force_n:g} N above 75% of the LAND capacity "
+        if self.alarm.alarm_force_n > CAPACITY_MARGIN * capacity:
+            self._event("config", f"wind alarm {self.alarm.alarm_force_n:.3g} N above 75% of the LAND capacity "
                         f"{capacity:.1f} N (ANGLE_MAX {math.degrees(angle_max_rad):.0f} deg)", "WARNING", logging.WARNING)
 
     # --- mode / override ----------------------------------------------------------------

@@ -20,8 +20,8 @@ or observer restart (:mod:`.summary`).
 
 Mass: F_hat in N needs the vehicle's mass (``--mass-kg`` or ``vehicle.mass_kg``);
 F_hat / m in m/s^2 does not (the observer is linear in m). The alarm levels of the
-config are set for ``vehicle.mass_kg`` and ``limits.angle_max_deg``; ``replay.
-threshold_scaling`` maps them to the logged vehicle (:func:`alarm_thresholds`). The
+config are set for ``vehicle.mass_kg`` (fractions of its LAND capacity, or fixed N);
+``replay.threshold_scaling`` maps them to the logged vehicle (:func:`alarm_thresholds`). The
 :class:`~stwind_companion.alarm.WindAlarm` is the app's, restarted at each take-off
 and fed only in flight (on the ground the estimate measures the ground's reaction).
 Flying is the autopilot's land detector, overruled where the vertical thrust is far
@@ -73,11 +73,14 @@ def log_angle_max_rad(params: dict[str, float]) -> float | None:
 def alarm_thresholds(config, mass_kg: float, params: dict[str, float], warnings: list[str]) -> AlarmThresholds:
     """Scale ``alarm.*`` (set for ``vehicle.mass_kg``) to a vehicle of ``mass_kg``.
 
-    - ``none``: the levels in N as configured;
+    The config's own levels are those its vehicle would get from the logged autopilot's
+    ATC_ANGLE_MAX / ANGLE_MAX (fractions of its capacity, or the fixed newtons); then
+
+    - ``none``: those levels in N;
     - ``mass``: the same levels in m/s^2 (x mass / vehicle.mass_kg);
-    - ``capacity``: the same fractions of the tilt capacity m g tan(angle_max) (docs/method.md#wind-alarm:
-      the config's levels are 64 % / 75 % of its vehicle's), with the logged vehicle's
-      ATC_ANGLE_MAX / ANGLE_MAX.
+    - ``capacity``: the same fractions of the tilt capacity m g tan(angle_max) of the
+      logged vehicle (docs/method.md#wind-alarm); fixed newtons count as fractions of the
+      config's vehicle at ``limits.angle_max_deg``.
     """
     a, rc = config.alarm, config.replay
     angle = log_angle_max_rad(params)
@@ -87,14 +90,16 @@ def alarm_thresholds(config, mass_kg: float, params: dict[str, float], warnings:
             warnings.append(f"no ATC_ANGLE_MAX / ANGLE_MAX in the log: assuming {rc.param_defaults.angle_max_deg:g} deg"
                             " (config replay.param_defaults.angle_max_deg)")
     capacity = mass_kg * GRAVITY_M_S2 * math.tan(angle)
+    warn, alarm = a.levels_n(config.vehicle.mass_kg, angle)
     if rc.threshold_scaling == "none":
         factor = 1.0
     elif rc.threshold_scaling == "mass":
         factor = mass_kg / config.vehicle.mass_kg
     else:
-        factor = capacity / (config.vehicle.weight_n * math.tan(config.limits.angle_max_rad))
-    return AlarmThresholds(rc.threshold_scaling, factor, a.warn_force_n * factor, a.warn_hold_s,
-                           a.alarm_force_n * factor, a.alarm_hold_s, rad_to_deg(angle), capacity)
+        own_angle = angle if a.relative else config.limits.angle_max_rad
+        factor = capacity / (config.vehicle.weight_n * math.tan(own_angle))
+    return AlarmThresholds(rc.threshold_scaling, factor, warn * factor, a.warn_hold_s,
+                           alarm * factor, a.alarm_hold_s, rad_to_deg(angle), capacity)
 
 
 @dataclass

@@ -21,8 +21,13 @@ In order:
 - the loop latency by TIMESYNC (telemetry stamp -> autopilot, vehicle time) against
   ``link.latency_max_s``;
 - GUID_OPTIONS bit 3 (docs/arducopter.md#set_attitude_target), GUID_TIMEOUT with the drift it allows and the
-  recommended 0.5 s (the vehicle flies the last target that long), ANGLE_MAX such that the wind alarm
-  level is at most 75 % of the LAND capacity m g tan(ANGLE_MAX) (docs/method.md#wind-alarm).
+  recommended 0.5 s (the vehicle flies the last target that long);
+- the vehicle profile against what the autopilot knows (MOT_THST_HOVER as learned, MOT_THST_EXPO,
+  MOT_SPIN_*): the thrust-to-weight 1 / MOT_THST_HOVER must be at least 1.2
+  (docs/method.md#vehicle-profile);
+- ANGLE_MAX such that the wind alarm level (by default a fraction of it) is at most 75 % of the LAND
+  capacity m g tan(ANGLE_MAX), and within what the companion holds at its own tilt limit
+  (docs/method.md#wind-alarm).
 
 Timeouts are vehicle seconds through a :class:`~stwind_companion.mavlink.VehicleClock`
 (``--time-scale N`` against a simulator at speed-up N).
@@ -41,9 +46,10 @@ import tempfile
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
-from stwind_companion.app.runner import POLL_S
+from stwind_companion.alarm import WindAlarm
+from stwind_companion.app.runner import DEFAULT_HOVER_THROTTLE, POLL_S
 from stwind_companion.app.supervisor import CAPACITY_MARGIN
-from stwind_companion.config import ConfigError, load_config
+from stwind_companion.config import THRUST_TO_WEIGHT_RANGE, ConfigError, load_config
 from stwind_companion.frames import GRAVITY_M_S2
 from stwind_companion.mavlink import CommandFailed, EngageRefused, LinkError, VehicleClock, VehicleLink, load_signing_key
 from stwind_companion.mavlink.link import mavutil
@@ -56,6 +62,7 @@ LIBRARIES = ("stwind-companion", "pymavlink", "numpy", "PyYAML", "fastcrc", "lxm
 EKF_BAD_FLAGS = 128 | 1024 | 32768
 """CONST_POS_MODE, UNINITIALIZED (autotest wait_ekf_happy) and GPS_GLITCHING (reference 5)."""
 FS_EKF_THRESH_DEFAULT = 0.8
+MIN_THRUST_TO_WEIGHT = THRUST_TO_WEIGHT_RANGE[0]
 
 
 @dataclass
@@ -161,6 +168,7 @@ def run_check(config_path=None, url: str | None = None, *, time_scale: float = 1
         _guid_options(report, config, vehicle)
         _guid_timeout(report, config, vehicle)
         _latency(report, config, vehicle)
+        _profile(report, config, vehicle)
         _angle_max(report, config, vehicle)
         s = vehicle.decoder.status
         report.add("vehicle", INFO, f"{s.mode}, {'ARMED' if s.armed else 'disarmed'} (check never arms or changes modes)")
@@ -451,23 +459,68 @@ def _guid_timeout(report: CheckReport, config, vehicle) -> None:
     report.add("GUID_TIMEOUT", PASS, text)
 
 
+MOTOR_PARAMS = ("MOT_THST_HOVER", "MOT_HOVER_LEARN", "MOT_THST_EXPO", "MOT_SPIN_ARM", "MOT_SPIN_MIN", "MOT_SPIN_MAX")
+"""What the autopilot knows of its motors (AP_MotorsMulticopter), read and shown by ``check``."""
+
+
+def _profile(report: CheckReport, config, vehicle) -> None:
+    """The vehicle profile against what the autopilot knows: MOT_THST_HOVER (as learned in
+    flight with MOT_HOVER_LEARN) gives the thrust-to-weight the thrust mapping flies with."""
+    values = {name: vehicle.try_read_param(name) for name in MOTOR_PARAMS}
+    shown = ", ".join(f"{n} {v:g}" for n, v in values.items() if v is not None) or "none readable"
+    v, lim = config.vehicle, config.limits
+    text = (f"mass {v.mass_kg:g} kg, thrust limits {lim.thrust_min_n:.1f}-{lim.thrust_max_n:.1f} N "
+            f"(vehicle.thrust_to_weight {v.thrust_to_weight:.2f}); autopilot: {shown}")
+    hover = values["MOT_THST_HOVER"]
+    if hover is None or not 0.0 < hover < 1.0:
+        report.add("vehicle profile", INFO, text + "; no hover throttle: the thrust scale is learned from "
+                   f"{DEFAULT_HOVER_THROTTLE:g} in flight")
+        return
+    twr = 1.0 / hover  # the mixer's thrust is linear in the throttle (MOT_THST_EXPO linearizes the motors)
+    text += f"; MOT_THST_HOVER implies thrust-to-weight {twr:.2f} (max thrust {twr * v.weight_n:.1f} N)"
+    if twr < MIN_THRUST_TO_WEIGHT:
+        report.add("vehicle profile", FAIL, text + f" < {MIN_THRUST_TO_WEIGHT:g}: too little thrust to climb or lean "
+                   "into wind", f"check vehicle.mass_kg ({v.mass_kg:g} kg) is the take-off mass; if it is, the vehicle "
+                   f"is overloaded (or MOT_THST_HOVER is wrong: learn it with MOT_HOVER_LEARN 2 in a hover)")
+        return
+    if lim.thrust_max_n > twr * v.weight_n:
+        text += (f"; limits.thrust_max {lim.thrust_max_n:.1f} N is above it (the autopilot caps the throttle at 1: "
+                 f"vehicle.thrust_to_weight {twr:.2f} would match)")
+    report.add("vehicle profile", PASS, text)
+
+
 def _angle_max(report: CheckReport, config, vehicle) -> None:
     angle = vehicle.read_angle_max_rad()
     if angle is None:
         report.add("ANGLE_MAX", FAIL, "neither ANGLE_MAX nor ATC_ANGLE_MAX is readable", "check the firmware")
         return
-    mass, alarm = config.vehicle.mass_kg, config.alarm.alarm_force_n
+    mass = config.vehicle.mass_kg
+    alarm = WindAlarm.from_config(config, angle).alarm_force_n
     capacity = land_capacity_n(mass, angle)
+    own = land_capacity_n(mass, config.limits.angle_max_rad)
+    how = (f"alarm.alarm_fraction {config.alarm.alarm_fraction:g}" if config.alarm.relative
+           else f"alarm.alarm_force_n {alarm:g} N")
     text = (f"{math.degrees(angle):.0f} deg: LAND holds {capacity:.1f} N (m g tan ANGLE_MAX, m {mass:g} kg); "
-            f"wind alarm at {alarm:g} N = {alarm / capacity * 100:.0f} % of it")
-    if alarm <= CAPACITY_MARGIN * capacity:
-        report.add("ANGLE_MAX", PASS, text)
+            f"wind alarm at {alarm:.2f} N = {alarm / capacity * 100:.0f} % of it ({how})")
+    if alarm > CAPACITY_MARGIN * capacity:
+        if config.alarm.relative:
+            fix = f"set alarm.alarm_fraction to {CAPACITY_MARGIN:g} or less (and alarm.warn_fraction below it)"
+        else:
+            needed = math.degrees(math.atan(alarm / (CAPACITY_MARGIN * mass * GRAVITY_M_S2)))
+            fix = (f"raise ANGLE_MAX to {math.ceil(needed)} deg or more if the vehicle has the thrust (ANGLE_MAX "
+                   f"{math.ceil(needed) * 100} cdeg; ATC_ANGLE_MAX on 4.7), or lower alarm.alarm_force_n to "
+                   f"{CAPACITY_MARGIN * capacity:.1f} N, or remove alarm.warn_force_n / alarm.alarm_force_n to "
+                   "use fractions of this capacity")
+        report.add("ANGLE_MAX", FAIL, text + f" (> {CAPACITY_MARGIN * 100:.0f} %): after the alarm, LAND may not hold "
+                   "against that wind", fix)
         return
-    needed = math.degrees(math.atan(alarm / (CAPACITY_MARGIN * mass * GRAVITY_M_S2)))
-    report.add("ANGLE_MAX", FAIL, text + f" (> {CAPACITY_MARGIN * 100:.0f} %): after the alarm, LAND may not hold "
-               "against that wind", f"raise ANGLE_MAX to {math.ceil(needed)} deg or more if the vehicle has the "
-               f"thrust (ANGLE_MAX {math.ceil(needed) * 100} cdeg; ATC_ANGLE_MAX on 4.7), or lower alarm.alarm_force_n "
-               f"to {CAPACITY_MARGIN * capacity:.1f} N")
+    if alarm > own:
+        report.add("ANGLE_MAX", FAIL, text + f", above the {own:.1f} N the companion itself holds at limits.angle_max_deg "
+                   f"{config.limits.angle_max_deg:g}: the track is lost before the alarm",
+                   f"raise limits.angle_max_deg to {math.ceil(math.degrees(math.atan(alarm / (mass * GRAVITY_M_S2))))} "
+                   "deg or more, or lower the alarm level")
+        return
+    report.add("ANGLE_MAX", PASS, text)
 
 
 def report_json(report: CheckReport) -> str:

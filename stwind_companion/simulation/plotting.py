@@ -9,7 +9,7 @@ from pathlib import Path
 from stwind_companion.figures import finish_map_axes, pyplot, save, threshold_lines
 
 
-def plot_runs(runs, path: str | Path, title: str, alarm=None) -> Path:
+def plot_runs(runs, path: str | Path, title: str, alarm_levels_n: tuple[float, float] | None = None) -> Path:
     plt = pyplot()
     fig, (ax_xy, ax_f) = plt.subplots(1, 2, figsize=(13, 5.5))
     ref = runs[0].reference_ned
@@ -25,8 +25,8 @@ def plot_runs(runs, path: str | Path, title: str, alarm=None) -> Path:
         if abs(run.force_estimate_n).max() > 0.0:
             ax_f.plot(run.time_s, run.force_estimate_n[:, 0], lw=0.9, label=f"F_x est ({run.controller})")
             ax_f.plot(run.time_s, run.force_estimate_n[:, 1], lw=0.9, label=f"F_y est ({run.controller})")
-    if alarm is not None:
-        threshold_lines(ax_f, alarm.warn_force_n, alarm.alarm_force_n)
+    if alarm_levels_n is not None:
+        threshold_lines(ax_f, *alarm_levels_n)
     ax_f.set_xlabel("t (s)")
     ax_f.set_ylabel("wind force (N, NED)")
     ax_f.grid(True, alpha=0.3)

@@ -2,7 +2,7 @@
 
 The controller runs at ``controller.rate_hz`` on the plant's state estimate (with noise
 and delay when on), its dt taken from the estimate's own timestamps; the plant
-integrates at ``sim.physics_rate_hz``. With no autopilot in between, the thrust goes to
+integrates at the simulator config's ``sim.physics_rate_hz``. With no autopilot in between, the thrust goes to
 the plant as T / T_max (the linearized collective the real mixer would produce). The
 same plant code serves the MAVLink fake autopilot.
 """
@@ -18,6 +18,7 @@ import numpy as np
 from stwind_companion.alarm import WindAlarm
 from stwind_companion.control import Reference, make_controller
 from stwind_companion.frames import GRAVITY_M_S2, quaternion_from_euler
+from stwind_companion.simulation.configs import check_pair, default_plant
 from stwind_companion.simulation.scenarios import WIND_DIRECTION_NED, Scenario, WindSpec
 from stwind_companion.trajectory import join_from_state
 
@@ -41,6 +42,7 @@ class RunLog:
     force_estimate_n: np.ndarray    # (N, 2) controller's F_hat (0 without observer)
     force_true_n: np.ndarray        # (N, 3) true wind force on the vehicle
     landing: np.ndarray             # (N,) bool, descending after the alarm
+    alarm_levels_n: tuple[float, float]   # (warning, alarm) the run's alarm used
     alarm_time_s: float | None
     warnings: int
     alarms: int
@@ -55,8 +57,8 @@ class RunLog:
         return np.arccos(np.clip(np.cos(self.command[:, 0]) * np.cos(self.command[:, 1]), -1.0, 1.0))
 
 
-def build_wind(spec: WindSpec, config, seed: int):
-    """The plant's wind model for a scenario's :class:`WindSpec`."""
+def build_wind(spec: WindSpec, plant_config, seed: int):
+    """The plant's wind model for a scenario's :class:`WindSpec` (``plant_config``: the simulator's)."""
     from sitl.plant import wind
 
     if spec.direction_deg is None:
@@ -80,10 +82,10 @@ def build_wind(spec: WindSpec, config, seed: int):
     if spec.gust_n:
         raise ValueError("a gust is a force profile: it needs wind kind force_ramp")
     if spec.kind == "air":
-        drag = wind.DragModel.from_config(config.sim.drag)
+        drag = wind.DragModel.from_config(plant_config.sim.drag)
         speed = drag.wind_speed_for_force(spec.magnitude_n)
         # Dryden's W20 (wind at 20 ft) taken as the mean wind itself at these heights.
-        turbulence = wind.make_dryden(config, speed * spec.turbulence_scale, seed) if spec.turbulence else None
+        turbulence = wind.make_dryden(plant_config, speed * spec.turbulence_scale, seed) if spec.turbulence else None
         return wind.AirVelocityWind((speed * dx, speed * dy, 0.0), drag, turbulence)
     raise ValueError(f"unknown wind kind {spec.kind!r}")
 
@@ -101,24 +103,27 @@ def run_scenario(
 ) -> RunLog:
     """Fly ``scenario`` with the named controller; deterministic for a given seed.
 
-    ``plant_config`` is the vehicle as it truly is when it differs from what the
-    controller is configured with (a mass error); ``throttle_scale`` multiplies the
-    throttle the plant receives, as a stale hover throttle in the thrust mapping does.
+    ``config`` is the companion's; ``plant_config`` the simulator's (a
+    :class:`~sitl.config.SitlConfig`: the vehicle as it truly is, default
+    :func:`~stwind_companion.simulation.configs.default_plant`), whose ANGLE_MAX sets
+    the alarm levels as the autopilot's would on connect. ``throttle_scale`` multiplies
+    the throttle the plant receives, as a stale hover throttle in the thrust mapping does.
     """
     from sitl.plant.quadrotor import SimulatedQuadrotor
 
+    plant_config = default_plant() if plant_config is None else plant_config
+    check_pair(config, plant_config)
     wind_n = scenario.default_wind_n if wind_n is None else wind_n
     noise = scenario.noise_default if noise is None else noise
-    seed = config.sim.seed if seed is None else seed
+    seed = plant_config.sim.seed if seed is None else seed
     duration = scenario.duration_s if duration_s is None else duration_s
     traj = scenario.make_trajectory()
-    plant_config = config if plant_config is None else plant_config
     quad = SimulatedQuadrotor(
         plant_config, build_wind(scenario.make_wind(wind_n), plant_config, seed), noise=noise, seed=seed,
         initial_position_ned=scenario.initial_position_ned,
     )
     ctl = make_controller(controller, config)
-    alarm = WindAlarm.from_config(config)
+    alarm = WindAlarm.from_config(config, math.radians(plant_config.autopilot.angle_max_deg))
     period = 1.0 / config.controller.rate_hz
     n = int(round(duration / period)) + 1
     rows = {k: np.zeros((n, w)) for k, w in (("p", 3), ("r", 3), ("v", 3), ("a", 3), ("c", 4), ("f", 2), ("ft", 3))}
@@ -168,7 +173,7 @@ def run_scenario(
     return RunLog(
         controller,
         t_log[:m], rows["p"][:m], rows["r"][:m], rows["v"][:m], rows["a"][:m], rows["c"][:m],
-        rows["f"][:m], rows["ft"][:m], landing[:m],
+        rows["f"][:m], rows["ft"][:m], landing[:m], (alarm.warn_force_n, alarm.alarm_force_n),
         alarm.alarm_time_s, alarm.warning_episodes, int(alarm.alarmed), landed,
     )
 
