@@ -86,6 +86,8 @@ BAD = [
     ("scenarios: [paper-line]\ncontrollers: [pid]\ngrid: {gust_n: 2}\n", "gust_n", "force profile"),
     ("scenarios: [hover]\ncontrollers: [pidd]\n", "controllers[0]", "unknown controller"),
     ("scenarios: [hover]\ncontrollers: [pid]\noverrides: {controller: {horizontal: {kq: 1}}}\n", "controller.horizontal.kq", "unknown key"),
+    ("scenarios: [hover]\ncontrollers: [pid]\nvehicle: no-such-quad\n", "vehicle", "neither a preset"),
+    ("scenarios: [hover]\ncontrollers: [pid]\nsitl_overrides: {sim: {noise: {position_std_m: -1}}}\n", "sim.noise.position_std_m", ">= 0"),
 ]
 
 
@@ -250,7 +252,7 @@ def test_sim_command_of_a_default_run_replays_it(tmp_path, capsys):
     engine.run_campaign(load_campaign(path), out, serial=True)
     row = table.read_table(out).to_pylist()[0]
     report.write_report(out)
-    command = report.sim_command(row, out / "config.yaml")
+    command = report.sim_command(row, (out / "config.yaml", out / "vehicle.yaml"))
     assert command is not None and "--wind 3.0" in command
     assert main(command.split()[1:] + ["--json"]) == 0
     sim = json.loads(capsys.readouterr().out)["results"]["sta-observer"]

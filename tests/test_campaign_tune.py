@@ -42,8 +42,8 @@ controller:
 def test_short_study_beats_a_detuned_start(tmp_path):
     (tmp_path / "c.yaml").write_text(CAMPAIGN)
     (tmp_path / "detuned.yaml").write_text(DETUNED)
-    (tmp_path / "vehicle.yaml").write_text("vehicle: {mass_kg: 1.05}\n")
-    result = tune.tune(tmp_path / "vehicle.yaml", tmp_path / "c.yaml", tmp_path / "out", trials=6,
+    (tmp_path / "companion.yaml").write_text("vehicle: {mass_kg: 1.05}\n")
+    result = tune.tune("paper-quad", tmp_path / "c.yaml", tmp_path / "out", config=tmp_path / "companion.yaml", trials=6,
                        start=tmp_path / "detuned.yaml", metric="rmse_xy", seed=3, workers=2)
     assert result["workers"] == 2 and len(result["trials"]) == 6
     assert result["trials"][0]["params"]["horizontal.kp"] == pytest.approx(0.6)  # trial 0 is the start
@@ -51,6 +51,7 @@ def test_short_study_beats_a_detuned_start(tmp_path):
     assert result["best_score"] < 0.5 * result["start_score"]
     assert result["defaults_score"] < result["start_score"]
     tuned = load_config(tmp_path / "out" / "gains.yaml")
+    assert tuned.vehicle.mass_kg == 1.05  # the companion's config, with the gains on top
     best = result["best_params"]
     assert tuned.controller.horizontal.kp == pytest.approx(best["horizontal.kp"])
     assert tuned.controller.observer.gains_x[2] == pytest.approx(1.1 * best["observer.L"])

@@ -17,7 +17,7 @@ sample:
     ramp_rate_n_s: [0.5, 10]          # N/s
     gust_n: [0, 3]                    # N, 1-cos gust from t = 10 s over gust_duration_s
     gust_duration_s: [0.5, 4]         # s
-    mass_error: [-0.15, 0.15]         # true / configured mass - 1
+    mass_error: [-0.1, 0.1]           # true / preset mass - 1
     hover_throttle_error: [-0.15, 0.15]
     noise_scale: [0.5, 3]             # x the measured EKF error model
     latency_s: [0, 0.06]              # s added to the estimate's delays

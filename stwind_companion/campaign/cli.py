@@ -3,7 +3,7 @@
     campaign CAMPAIGN.yaml [--out DIR] [--scheduler ADDR] [--workers N] [--resume] [--serial]
     campaign report DIR [--worst N]
     campaign replay DIR KEY [--plot FILE.png]
-    tune --vehicle PROFILE.yaml [--campaign FILE] [--trials N] [--start FILE] [--out DIR] ...
+    tune --vehicle PRESET|FILE [--config FILE] [--campaign FILE] [--trials N] [--start FILE] [--out DIR] ...
 """
 
 from __future__ import annotations
@@ -42,7 +42,9 @@ def register(sub) -> None:
     p.set_defaults(func=campaign_main)
 
     t = sub.add_parser("tune", help="Optuna search of the sta-observer gains on a small campaign, on Dask")
-    t.add_argument("--vehicle", required=True, metavar="PROFILE.yaml", help="the vehicle's config file")
+    t.add_argument("--vehicle", required=True, metavar="PRESET|FILE",
+                   help="the simulated vehicle: a preset of config/vehicles/ or a file (as sim --vehicle)")
+    t.add_argument("--config", default=None, metavar="FILE", help="the companion's config for it (its vehicle profile)")
     t.add_argument("--campaign", default=None, metavar="FILE", help=f"the scoring campaign (default config/campaigns/{DEFAULT_TUNE_CAMPAIGN})")
     t.add_argument("--trials", type=int, default=40)
     t.add_argument("--start", default=None, metavar="GAINS.yaml", help="gains the study starts from and is scored against (default: the vehicle's)")
@@ -93,7 +95,7 @@ def tune_main(args) -> int:
     from stwind_companion.config import config_dir
 
     campaign = args.campaign or str(config_dir() / "campaigns" / DEFAULT_TUNE_CAMPAIGN)
-    result = tune(args.vehicle, campaign, Path(args.out), trials=args.trials, start=args.start, metric=args.metric,
+    result = tune(args.vehicle, campaign, Path(args.out), config=args.config, trials=args.trials, start=args.start, metric=args.metric,
                   seed=args.seed, scheduler=args.scheduler, workers=args.workers, serial=args.serial)
     json.dump({k: result[k] for k in ("best_score", "start_score", "defaults_score", "gains_file", "plot")}, sys.stdout, indent=2)
     print()

@@ -108,7 +108,7 @@ def plot_outcomes(rows: list[dict], path: Path) -> Path:
     return save(fig, path)
 
 
-def alarm_counts(rows: list[dict], alarm_force_n: float) -> dict:
+def alarm_counts(rows: list[dict]) -> dict:
     """Per controller: alarm delays (s), false alarms, missed alarms (force above the level,
     no alarm; None for controllers without an observer: they have no estimate to alarm on)."""
     out = {}
@@ -117,7 +117,7 @@ def alarm_counts(rows: list[dict], alarm_force_n: float) -> dict:
         out[controller] = {
             "delays_s": [r["detection_delay_s"] for r in rs if r["detection_delay_s"] is not None],
             "false_alarms": sum(1 for r in rs if r["false_alarm"]),
-            "missed": sum(1 for r in rs if r["alarm_time_s"] is None and _peak_force(r) > alarm_force_n)
+            "missed": sum(1 for r in rs if r["alarm_time_s"] is None and _peak_force(r) > r["alarm_level_n"])
             if controller.endswith("observer") else None,
             "runs": len(rs),
         }
@@ -160,8 +160,9 @@ def _m(value: float | None) -> str:
     return "-" if value is None else f"{value:.3g} m"
 
 
-def sim_command(r: dict, config_file: Path) -> str | None:
-    """The ``sim`` command flying this run alone, when its parameters are all ``sim``'s."""
+def sim_command(r: dict, config_files: tuple[Path, Path]) -> str | None:
+    """The ``sim`` command flying this run alone, when its parameters are all ``sim``'s
+    (``config_files``: the companion's config and the simulated vehicle, :func:`write_configs`)."""
     from stwind_companion.simulation import get_scenario
 
     scenario = get_scenario(r["scenario"])
@@ -178,22 +179,25 @@ def sim_command(r: dict, config_file: Path) -> str | None:
         return None
     args = ["stwind-companion", "sim", "--scenario", r["scenario"], "--wind", repr(r["wind_n"]), "--controllers", r["controller"],
             "--noise" if r["noise"] else "--no-noise", "--seed", str(r["seed"]), "--duration", repr(r["duration_s"]),
-            "--config", str(config_file)]
+            "--config", str(config_files[0]), "--vehicle", str(config_files[1])]
     return shlex.join(args)
 
 
-def write_report(out: Path, worst: int = 10) -> dict:
-    from stwind_companion.config import load_config
+def write_configs(out: Path, overrides: dict) -> tuple[Path, Path]:
+    """The campaign's two configs as files ``sim`` takes: ``--config`` and ``--vehicle``."""
+    files = (out / "config.yaml", out / "vehicle.yaml")
+    for path, key, what in zip(files, ("config", "sitl"), ("companion's config", "simulated vehicle")):
+        path.write_text(f"# The campaign's {what}, for `stwind-companion sim`.\n" + yaml.safe_dump(overrides[key], sort_keys=True))
+    return files
 
+
+def write_report(out: Path, worst: int = 10) -> dict:
     out = Path(out)
     rows = _rows(out)
     meta = json.loads((out / "campaign.json").read_text())
-    config_file = out / "config.yaml"
-    config_file.write_text("# The campaign's vehicle and overrides, for `stwind-companion sim --config`.\n"
-                           + yaml.safe_dump(meta["overrides"], sort_keys=True))
-    config = load_config(config_file)
+    config_files = write_configs(out, meta["overrides"])
     figures = [plot_errors(rows, out / "errors.png"), plot_outcomes(rows, out / "outcomes.png")]
-    counts = alarm_counts(rows, config.alarm.alarm_force_n)
+    counts = alarm_counts(rows)
     figures.append(plot_alarms(counts, out / "alarms.png"))
     lines = [f"# Campaign {meta['name']}: {len(rows)} runs", "", "| controller | runs | " + " | ".join(OUTCOMES)
              + " | steady RMSE p50 / p95 (m) | false alarms | missed alarms | alarm delay median (s) |",
@@ -213,7 +217,7 @@ def write_report(out: Path, worst: int = 10) -> dict:
                      f"steady RMSE {_m(r['rmse_steady'])}, max error {_m(r['max_err'])}" + (f"; {varied}" if varied else "")
                      + (f"; error: {r['error'].splitlines()[0]}" if r["error"] else ""))
         lines.append(f"   - `{shlex.join(['stwind-companion', 'campaign', 'replay', str(out), r['key'], '--plot', f'worst-{i}.png'])}`")
-        command = sim_command(r, config_file)
+        command = sim_command(r, config_files)
         if command:
             lines.append(f"   - `{command}`")
     lines += ["", "Figures: " + ", ".join(p.name for p in figures)]
@@ -234,11 +238,11 @@ def replay(out: Path, key: str, plot: str | None = None) -> dict:
         raise CommandError(f"{out}: no run with key {key}")
     meta = json.loads((out / "campaign.json").read_text())
     params = {k: rows[0][k] for k in ("key", "scenario", "controller", "config_id", *DIMENSIONS)}
-    run, config = fly(params, meta["overrides"])
-    metrics = compute_metrics(run, config.alarm.alarm_force_n, has_observer=params["controller"].endswith("observer")).to_dict()
+    run, _ = fly(params, meta["overrides"])
+    metrics = compute_metrics(run, run.alarm_levels_n[1], has_observer=params["controller"].endswith("observer")).to_dict()
     result = {"params": params, "metrics": metrics}
     if plot:
         from stwind_companion.simulation.plotting import plot_runs
 
-        result["plot"] = str(plot_runs([run], plot, f"{params['scenario']} / {params['controller']}, run {key}", config.alarm))
+        result["plot"] = str(plot_runs([run], plot, f"{params['scenario']} / {params['controller']}, run {key}", run.alarm_levels_n))
     return result

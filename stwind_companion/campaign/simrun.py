@@ -1,8 +1,9 @@
 """One campaign run on the in-process simulator, and a batch of them (what a Dask task runs).
 
-The only module of the campaign that touches the simulator: it builds the run's config
-(the campaign's overrides through the ordinary loader), the plant's own config (mass
-error, noise level, latency: what the vehicle truly is, unknown to the controller), the
+The only module of the campaign that touches the simulator: it builds the run's two
+configs (the companion's and the simulator's, from the campaign's overrides through their
+own loaders), the plant's changes (mass error, noise level, latency: what the vehicle
+truly is, unknown to the controller), the
 scenario with the run's wind, and calls :func:`~stwind_companion.simulation.run_scenario`,
 the function ``sim`` calls. A run that raises becomes a row with its error text.
 """
@@ -35,7 +36,7 @@ SATURATION_MARGIN = 0.01
 """A command within 1 % of a limit (tilt, thrust min or max) counts as saturated."""
 
 METRIC_FIELDS = tuple(f.name for f in dataclasses.fields(RunMetrics))
-EXTRA_FIELDS = ("outcome", "lost", "false_alarm", "thrust_chatter", "saturation_fraction", "sim_s", "wall_s", "error")
+EXTRA_FIELDS = ("outcome", "lost", "false_alarm", "alarm_level_n", "thrust_chatter", "saturation_fraction", "sim_s", "wall_s", "error")
 OUTCOMES = ("tracking", "alarm", "alarm-landed", "lost", "error")
 """tracking: no alarm, control kept; alarm: the alarm fired, control kept (the scenario
 does not land); alarm-landed: the alarm fired and the vehicle landed; lost; error: the run raised."""
@@ -44,17 +45,20 @@ _NOISE_TIMES = ("position_wander_time_s",)
 
 
 @functools.lru_cache(maxsize=8)
-def _base_config(overrides_json: str):
-    """The runs' config, loaded once per worker process for each campaign config."""
-    return load_config(None, overrides=json.loads(overrides_json))
+def _base_configs(overrides_json: str):
+    """The runs' two configs, loaded once per worker process for each campaign."""
+    from sitl.config import load_sitl_config
+
+    overrides = json.loads(overrides_json)
+    return load_config(None, overrides=overrides["config"]), load_sitl_config(None, overrides=overrides["sitl"])
 
 
 def run_configs(overrides: dict, params: dict):
-    """(controller config, plant config) of one run."""
-    config = _base_config(json.dumps(overrides, sort_keys=True))
-    plant = config
+    """(the companion's config, the plant's) of one run: the plant is the vehicle as it
+    truly is, its mass, estimate errors and delays unknown to the controller."""
+    config, plant = _base_configs(json.dumps(overrides, sort_keys=True))
     if params["mass_error"]:
-        plant = replace_in(plant, "vehicle.mass_kg", config.vehicle.mass_kg * (1.0 + params["mass_error"]))
+        plant = replace_in(plant, "vehicle.mass_kg", plant.vehicle.mass_kg * (1.0 + params["mass_error"]))
     noise = plant.sim.noise
     if params["noise_scale"] != 1.0:
         changes = {}
@@ -131,6 +135,7 @@ def _outcome(run, metrics: RunMetrics, config) -> dict:
         "outcome": outcome,
         "lost": lost,
         "false_alarm": metrics.alarm_time_s is not None and metrics.detection_delay_s is None,
+        "alarm_level_n": float(run.alarm_levels_n[1]),
         "thrust_chatter": chatter,
         "saturation_fraction": float(np.mean(sat)),
         "sim_s": float(run.time_s[-1]),
@@ -143,14 +148,15 @@ def run_one(params: dict, overrides: dict) -> dict:
     row = dict(params)
     try:
         run, config = fly(params, overrides)
-        metrics = compute_metrics(run, config.alarm.alarm_force_n, has_observer=params["controller"].endswith("observer"))
+        metrics = compute_metrics(run, run.alarm_levels_n[1], has_observer=params["controller"].endswith("observer"))
         row.update(metrics.to_dict())
         row.update(_outcome(run, metrics, config))
         row["error"] = None
     except Exception as exc:  # a run that raises is a result, not the campaign's end
         log.warning("run %s raised: %s", params.get("key"), exc)
         row.update({k: None for k in METRIC_FIELDS})
-        row.update(outcome="error", lost=None, false_alarm=None, thrust_chatter=None, saturation_fraction=None, sim_s=None)
+        row.update({k: None for k in EXTRA_FIELDS})
+        row["outcome"] = "error"
         row["error"] = f"{type(exc).__name__}: {exc}\n{traceback.format_exc(limit=4)}"
     for k, v in list(row.items()):
         if isinstance(v, float) and not math.isfinite(v):

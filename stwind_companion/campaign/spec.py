@@ -1,8 +1,9 @@
 """Campaign files: schema, validation and expansion into runs (docs/architecture.md#campaigns).
 
-A campaign file (YAML) names the scenarios, the controllers, the vehicle (a config file
-such as ``config/vehicles/sitl-plus-3kg.yaml``, relative to the campaign file) and config
-overrides, then the dimensions to vary:
+A campaign file (YAML) names the scenarios, the controllers, the companion's config
+(``config``: a file, relative to the campaign file, and ``overrides``), the simulated
+vehicle (``vehicle``: a preset of ``config/vehicles/`` or a file, as ``sim --vehicle``,
+and ``sitl_overrides``), then the dimensions to vary:
 
 - ``grid``: every combination of its values (a scalar: one value; a list; or
   ``{from: A, to: B, steps: N}``, evenly spaced, ends included);
@@ -79,7 +80,7 @@ REJECTED: dict[str, str] = {
     "telemetry_drop_rate": "see drop_rate",
 }
 
-TOP_KEYS = ("name", "description", "scenarios", "controllers", "vehicle", "overrides", "grid", "sample")
+TOP_KEYS = ("name", "description", "scenarios", "controllers", "config", "overrides", "vehicle", "sitl_overrides", "grid", "sample")
 SAMPLE_KEYS = ("method", "count", "seed", "dimensions")
 
 
@@ -91,7 +92,7 @@ class Campaign:
     path: str
     scenarios: tuple[str, ...]
     controllers: tuple[str, ...]
-    overrides: dict                      # vehicle file merged with the overrides: the runs' config
+    overrides: dict                      # {"config": companion's, "sitl": simulator's}: the runs' two configs as data
     runs: tuple[dict, ...] = field(repr=False)
     description: str = ""
 
@@ -245,34 +246,62 @@ def deep_merge(base: dict, override: dict) -> dict:
     return out
 
 
-def _base_overrides(path: Path, data: dict) -> tuple[dict, int]:
-    """The vehicle file and the overrides as one override mapping, checked by the config loader."""
-    merged: dict = {}
-    vehicle = data.get("vehicle")
-    if vehicle is not None:
-        if not isinstance(vehicle, str):
-            _fail(str(path), "vehicle", f"expected the path of a config file, got {vehicle!r}")
-        vpath = (path.parent / vehicle) if not Path(vehicle).is_absolute() else Path(vehicle)
-        if not vpath.is_file() and Path(vehicle).is_file():
-            vpath = Path(vehicle)
-        try:
-            vdata = yaml.safe_load(vpath.read_text(encoding="utf-8")) or {}
-        except OSError as exc:
-            _fail(str(path), "vehicle", f"cannot read {vpath}: {exc.strerror or exc}")
-        except yaml.YAMLError as exc:
-            _fail(str(path), "vehicle", f"{vpath}: not valid YAML: {exc}")
-        if not isinstance(vdata, dict):
-            _fail(str(path), "vehicle", f"{vpath}: top level must be a mapping")
-        merged = deep_merge(merged, vdata)
-    overrides = data.get("overrides") or {}
-    if not isinstance(overrides, dict):
-        _fail(str(path), "overrides", "expected a mapping of config sections")
-    merged = deep_merge(merged, overrides)
+def _read_mapping(path: str, key: str, file: Path) -> dict:
     try:
-        config = load_config(None, overrides=merged)
+        data = yaml.safe_load(file.read_text(encoding="utf-8")) or {}
+    except OSError as exc:
+        _fail(path, key, f"cannot read {file}: {exc.strerror or exc}")
+    except yaml.YAMLError as exc:
+        _fail(path, key, f"{file}: not valid YAML: {exc}")
+    if not isinstance(data, dict):
+        _fail(path, key, f"{file}: top level must be a mapping of config sections")
+    return data
+
+
+def _file(path: Path, value: str) -> Path:
+    """A file named in a campaign: relative to the campaign file, else to the working folder."""
+    candidate = path.parent / value
+    return candidate if candidate.is_file() or not Path(value).is_file() else Path(value)
+
+
+def _mapping(path: Path, data: dict, key: str) -> dict:
+    value = data.get(key) or {}
+    if not isinstance(value, dict):
+        _fail(str(path), key, "expected a mapping of config sections")
+    return value
+
+
+def _base_overrides(path: Path, data: dict) -> tuple[dict, int]:
+    """The two configs every run starts from, as data (so a worker needs no file):
+    ``{"config": companion's overrides, "sitl": simulator's overrides}``, each checked by
+    its own loader; and the simulator's default seed."""
+    from sitl.config import load_sitl_config
+    from stwind_companion.simulation.configs import DEFAULT_VEHICLE, vehicle_preset_path
+
+    p = str(path)
+    companion: dict = {}
+    if data.get("config") is not None:
+        if not isinstance(data["config"], str):
+            _fail(p, "config", f"expected the path of the companion's config file, got {data['config']!r}")
+        companion = _read_mapping(p, "config", _file(path, data["config"]))
+    companion = deep_merge(companion, _mapping(path, data, "overrides"))
+    vehicle = data.get("vehicle") or DEFAULT_VEHICLE
+    if not isinstance(vehicle, str):
+        _fail(p, "vehicle", f"expected a preset of config/vehicles/ or a file, got {vehicle!r}")
+    try:
+        preset = vehicle_preset_path(vehicle if Path(vehicle).suffix == "" else _file(path, vehicle))
     except ConfigError as exc:
-        raise CampaignError(f"{path}: vehicle/overrides: {exc}") from None
-    return merged, config.sim.seed
+        raise CampaignError(f"{p}: vehicle: {exc}") from None
+    plant = deep_merge(_read_mapping(p, "vehicle", preset), _mapping(path, data, "sitl_overrides"))
+    try:
+        load_config(None, overrides=companion)
+    except ConfigError as exc:
+        raise CampaignError(f"{p}: config/overrides: {exc}") from None
+    try:
+        seed = load_sitl_config(None, overrides=plant).sim.seed
+    except ConfigError as exc:
+        raise CampaignError(f"{p}: vehicle/sitl_overrides: {exc}") from None
+    return {"config": companion, "sitl": plant}, seed
 
 
 def load_campaign(path: str | Path, data: dict | None = None) -> Campaign:

@@ -112,30 +112,39 @@ def _read_overrides(path: str | Path) -> dict:
     return data
 
 
-def tune(vehicle: str | Path, campaign_file: str | Path, out: Path, trials: int = 40, start: str | Path | None = None,
-         metric: str = "rmse_steady", seed: int = 1, scheduler: str | None = None, workers: int | None = None,
-         serial: bool = False) -> dict:
-    """Run the study; writes ``out/gains.yaml``, ``out/study.json`` and ``out/trials.png``."""
+def tune(vehicle: str | Path, campaign_file: str | Path, out: Path, config: str | Path | None = None, trials: int = 40,
+         start: str | Path | None = None, metric: str = "rmse_steady", seed: int = 1, scheduler: str | None = None,
+         workers: int | None = None, serial: bool = False) -> dict:
+    """Run the study; writes ``out/gains.yaml``, ``out/study.json`` and ``out/trials.png``.
+
+    ``vehicle``: the simulated vehicle (a preset of ``config/vehicles/`` or a file, as
+    ``sim --vehicle``); ``config``: the companion's config for it (its vehicle profile),
+    which the gains file extends.
+    """
     import optuna
 
     from stwind_companion.config import load_config
 
     if trials < 1:
         raise CampaignError(f"--trials must be >= 1, got {trials}")
-    vehicle_overrides = _read_overrides(vehicle)
     raw = yaml.safe_load(Path(campaign_file).read_text(encoding="utf-8"))
     if not isinstance(raw, dict):
         raise CampaignError(f"{campaign_file}: top level must be a mapping")
     if raw.get("controllers") not in (None, ["sta-observer"], "sta-observer"):
         raise CampaignError(f"{campaign_file}: controllers: tune searches the sta-observer's gains; give controllers: [sta-observer]")
-    raw = {**raw, "controllers": ["sta-observer"], "vehicle": None,
-           "overrides": deep_merge(vehicle_overrides, raw.get("overrides") or {})}
+    companion = deep_merge(_read_overrides(config) if config else {}, raw.get("overrides") or {})
+    raw = {**raw, "controllers": ["sta-observer"], "config": None, "overrides": companion,
+           "vehicle": str(Path(vehicle).resolve()) if Path(vehicle).is_file() else str(vehicle)}
     campaign = load_campaign(campaign_file, data=raw)
     runs = list(campaign.runs)
     base = campaign.overrides
-    defaults_config = load_config(None, overrides=base)
-    start_overrides = deep_merge(base, _read_overrides(start)) if start else base
-    start_params = params_from_config(load_config(None, overrides=start_overrides))
+
+    def with_gains(gains: dict) -> dict:
+        return {"config": deep_merge(base["config"], gains), "sitl": base["sitl"]}
+
+    defaults_config = load_config(None, overrides=base["config"])
+    start_overrides = with_gains(_read_overrides(start)) if start else base
+    start_params = params_from_config(load_config(None, overrides=start_overrides["config"]))
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     log.info("tune: %d trials of %d runs each (%s), metric p95 %s", trials, len(runs), campaign.name, metric)
@@ -148,7 +157,7 @@ def tune(vehicle: str | Path, campaign_file: str | Path, out: Path, trials: int 
     records: list[dict] = []
 
     def overrides_of(trial) -> dict:
-        return deep_merge(base, gains_overrides(trial.params))
+        return with_gains(gains_overrides(trial.params))
 
     def told(trial, result: dict) -> None:
         study.tell(trial, result["score"])
@@ -187,12 +196,12 @@ def tune(vehicle: str | Path, campaign_file: str | Path, out: Path, trials: int 
     gains_file = out / "gains.yaml"
     header = (f"# Tuned by `stwind-companion tune --vehicle {vehicle}` on {campaign_file} ({len(runs)} runs per trial,\n"
               f"# {trials} trials): score {best.value:.4f} against {references[0]['score']:.4f} for the start and\n"
-              f"# {references[1]['score']:.4f} for the vehicle's gains (p95 {metric} + penalties, m). The vehicle's\n"
-              f"# file with these gains on top: `--config {gains_file.name}`.\n")
-    gains_file.write_text(header + yaml.safe_dump(deep_merge(vehicle_overrides, best_overrides), sort_keys=False))
+              f"# {references[1]['score']:.4f} for the config's own gains (p95 {metric} + penalties, m). The\n"
+              f"# companion's config{f' {config}' if config else ''} with these gains on top: `--config {gains_file.name}`.\n")
+    gains_file.write_text(header + yaml.safe_dump(with_gains(best_overrides)["config"], sort_keys=False))
     load_config(gains_file)  # what is written must load
     summary = {
-        "vehicle": str(vehicle), "campaign": str(campaign_file), "runs_per_trial": len(runs), "metric": metric,
+        "vehicle": str(vehicle), "config": str(config) if config else None, "campaign": str(campaign_file), "runs_per_trial": len(runs), "metric": metric,
         "best_score": best.value, "best_params": best.params, "best_gains": best_overrides["controller"],
         "start_score": references[0]["score"], "start": references[0], "start_params": start_params,
         "defaults_score": references[1]["score"], "defaults": references[1],
