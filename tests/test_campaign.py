@@ -4,12 +4,12 @@ as separate processes, Ctrl-C and resume, a failing run, the report and replays.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import socket
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
@@ -161,7 +161,7 @@ def test_separate_scheduler_and_worker_give_the_serial_table(serial_table, short
             client.wait_for_workers(1, timeout=60)
         out = tmp_path / "remote"
         campaign = load_campaign(short_file)
-        subset = campaign.__class__(**{**campaign.__dict__, "runs": campaign.runs[::3]})  # 12 of the 36: one worker
+        subset = dataclasses.replace(campaign, runs=campaign.runs[::3])  # 12 of the 36: one worker
         summary = engine.run_campaign(subset, out, scheduler=address)
         assert summary["workers"] == 1 and summary["failed"] == 0 and summary["runs"] == 12
         keys = pa.array([r["key"] for r in subset.runs])
@@ -212,7 +212,7 @@ def test_a_run_that_raises_is_recorded_and_the_campaign_goes_on(short_file, tmp_
         return real(params, overrides)
 
     monkeypatch.setattr(simrun, "fly", fly)
-    small = campaign.__class__(**{**campaign.__dict__, "runs": campaign.runs[:8]})
+    small = dataclasses.replace(campaign, runs=campaign.runs[:8])
     summary = engine.run_campaign(small, tmp_path / "fail", serial=True)
     rows = {r["key"]: r for r in table.read_table(tmp_path / "fail").to_pylist()}
     assert summary["failed"] == 1 and len(rows) == 8

@@ -146,7 +146,7 @@ def _grid_values(path: str, key: str, name: str, spec: Any) -> list:
     if isinstance(spec, dict):
         unknown = set(spec) - {"from", "to", "steps"}
         if unknown or not {"from", "to", "steps"} <= set(spec):
-            _fail(path, key, "a range is {from: A, to: B, steps: N}" + (f"; unknown key {sorted(unknown)[0]}" if unknown else ""))
+            _fail(path, key, "a range is {from: A, to: B, steps: N}" + (f"; unknown key {min(unknown)}" if unknown else ""))
         lo, hi, steps = spec["from"], spec["to"], spec["steps"]
         if isinstance(steps, bool) or not isinstance(steps, int) or steps < 1:
             _fail(path, f"{key}.steps", f"must be an integer >= 1, got {steps!r}")
@@ -154,7 +154,7 @@ def _grid_values(path: str, key: str, name: str, spec: Any) -> list:
         if DIMENSIONS[name].kind not in ("float", "int") or hi < lo or (steps == 1 and hi != lo):
             _fail(path, key, f"bad range: from {lo!r} to {hi!r} in {steps} steps")
         values = [float(v) for v in np.linspace(lo, hi, steps)]
-        return [int(round(v)) for v in values] if DIMENSIONS[name].kind == "int" else values
+        return [round(v) for v in values] if DIMENSIONS[name].kind == "int" else values
     values = spec if isinstance(spec, list) else [spec]
     if not values:
         _fail(path, key, "empty sweep: give at least one value")
@@ -335,7 +335,7 @@ def load_campaign(path: str | Path, data: dict | None = None) -> Campaign:
     samples = _samples(p, data.get("sample"))
     both = set(axes) & set(samples[0])
     if both:
-        _fail(p, f"sample.dimensions.{sorted(both)[0]}", "also in grid: vary a dimension in one place")
+        _fail(p, f"sample.dimensions.{min(both)}", "also in grid: vary a dimension in one place")
     config_id = stable_hash(overrides)
     runs = []
     for scenario, controller in itertools.product(scenarios, controllers):
