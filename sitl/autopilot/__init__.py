@@ -1,7 +1,9 @@
 """Vehicle side of the fake ArduCopter, with no I/O.
 
-:class:`~sitl.autopilot.firmware.Firmware` runs modes, arming, take-off, the land
-detector, GUIDED targets and the EKF timeline around the ``sitl.plant`` quadrotor;
+:class:`~sitl.autopilot.firmware.Firmware` runs the main loop around the ``sitl.plant``
+quadrotor: the flight modes (one class each in :mod:`sitl.autopilot.modes`), arming
+(:mod:`~sitl.autopilot.arming`), the land detector (:mod:`~sitl.autopilot.land_detector`),
+the EKF failsafe (:mod:`~sitl.autopilot.failsafe`) and the EKF timeline;
 :mod:`sitl.server` puts MAVLink around it.
 """
 

@@ -1,10 +1,10 @@
-"""How GUIDED reads SET_ATTITUDE_TARGET and SET_POSITION_TARGET_LOCAL_NED (reference 1, 2).
+"""How GUIDED reads SET_ATTITUDE_TARGET and SET_POSITION_TARGET_LOCAL_NED (docs/arducopter.md#set_attitude_target).
 
 Pure decoding of the message fields into a target, exactly as ArduCopter's
 ``GCS_MAVLINK_Copter::handle_message_set_attitude_target`` and
 ``handle_message_set_position_target_local_ned`` read them; a message that ArduCopter
-rejects decodes to a :class:`Rejected` with the reason (the firmware then calls its
-``mode_guided.init(true)`` equivalent: stop and hold).
+rejects decodes to a :class:`Rejected` with the reason (the GUIDED mode,
+``sitl/autopilot/modes/guided.py``, then stops and holds as ``mode_guided.init(true)``).
 """
 
 from __future__ import annotations
@@ -83,7 +83,7 @@ def decode_attitude_target(
     if not math.isfinite(thrust):
         return Rejected("non-finite thrust")
     if thrust_as_thrust:
-        # ArduCopter constrains to [-1, 1]; negative thrust means none (issue #32849).
+        # ArduCopter constrains to [-1, 1]; negative thrust means none (ArduPilot issue #32849).
         return AttitudeTarget(quaternion, rates, True, min(1.0, max(0.0, thrust)), 0.0)
     t = min(1.0, max(0.0, thrust))
     if t > 0.5:
