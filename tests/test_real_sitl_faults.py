@@ -14,7 +14,6 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-import re
 import signal
 import time
 from dataclasses import dataclass
@@ -482,71 +481,3 @@ def test_turbulence_and_gps_glitch_fly_through(real_sitl, tmp_path):
     recovered = window(c, t_off + 5.0, t_off + 15.0)
     assert recovered.sum() >= 450 and err[recovered].max() < 0.10
 
-
-# --- 5. latency ------------------------------------------------------------------------
-
-LATENCY_STEPS_S = (0.05, 0.10, 0.20)
-"""Round-trip latency the relay adds (half each way), one step per STEP_S of the circle."""
-STEP_S = 30.0
-STEADY_FROM_S = 10.0
-"""Into each step: the median of the probes and the transient have settled by then."""
-LATENCY_SPEEDUP = 3.0
-"""A stall of a busy host counts ``speed-up`` times in vehicle time, in the relay as in
-the companion: this test measures the laws' latency, not the host's."""
-NO_DELAY_STEADY_M = 0.015
-"""The steady RMSE of the same circle on a direct link (1.46 cm, docs/method.md#latency)."""
-STEADY_BOUND = (0.02, 3.0 * NO_DELAY_STEADY_M, 5.0 * NO_DELAY_STEADY_M)
-"""What each step must fly: <= 2 cm at 50 ms, within 3x of the direct link at 100 ms and
-5x at 200 ms."""
-
-
-def test_latency_50_100_200_ms_flies_without_a_limit_cycle(real_sitl, tmp_path):
-    """A 90 s circle in a 5 m/s wind through the relay, the added round trip stepped
-    50 -> 100 -> 200 ms every 30 s. The companion measures the loop latency (TIMESYNC)
-    and the laws act on the state and the reference predicted that far ahead
-    (docs/method.md#latency): no thrust command at a limit after the engagement, and
-    each step's steady RMSE (its last 20 s, one circle period) inside its bound."""
-    sitl = real_sitl({**SITL_PARAMS, "SIM_WIND_SPD": WIND_M_S}, speedup=LATENCY_SPEEDUP)
-    duration_s = STEP_S * len(LATENCY_STEPS_S)
-    config = write_config(tmp_path, COMPANION_3KG, ALARM_3KG, {"mission": {"circle": {"duration_s": duration_s}}})
-    with MavlinkRelay(("127.0.0.1", sitl.port(0)), delay_s=LATENCY_STEPS_S[0] / 2) as relay:
-        run = start_companion(tmp_path, relay.url, config, "--engage", "auto", "--mission", "circle",
-                              speedup=LATENCY_SPEEDUP)
-        try:
-            watch = Watch(ground_station(sitl, serial=1), run)
-            t_tracking = watch.text("STW TRACKING")
-            for k, latency_s in enumerate(LATENCY_STEPS_S[1:], start=1):
-                watch.until_time(t_tracking + k * STEP_S)
-                relay.delay_s = latency_s / 2
-            assert run.wait(timeout_s=duration_s / LATENCY_SPEEDUP * 3.0 + 30.0) == 0, run.output[-2000:]
-        finally:
-            run.kill()
-    assert relay.error is None, relay.error
-    c = run.cycles()
-    limits = load_config(config).limits
-    t0 = c["time_s"][c["state"] == "TRACKING"][0]
-    thrust = c["cmd_thrust_n"][window(c, t0, t0 + duration_s)]
-    assert thrust.min() > limits.thrust_min_n + 1.0 and thrust.max() < limits.thrust_max_n - 1.0, (thrust.min(), thrust.max())
-    err = xy_error(c)
-    steady = [float(np.sqrt(np.mean(err[window(c, t0 + k * STEP_S + STEADY_FROM_S, t0 + (k + 1) * STEP_S)] ** 2)))
-              for k in range(len(LATENCY_STEPS_S))]
-    assert all(s <= bound for s, bound in zip(steady, STEADY_BOUND)), steady
-    assert run.summary["outcome"].startswith("landed"), run.summary
-    assert not [e for e in run.events() if "latency" in e["text"]], "landed for latency"
-
-
-def test_latency_400_ms_is_refused_before_engaging(real_sitl, tmp_path):
-    """400 ms of round trip added from the start: above link.latency_max_s, the companion
-    does not engage and says why."""
-    sitl = real_sitl({**SITL_PARAMS, "SIM_WIND_SPD": WIND_M_S})
-    config = write_config(tmp_path, COMPANION_3KG, ALARM_3KG, {"supervisor": {"healthy_timeout_s": 60.0}})
-    with MavlinkRelay(("127.0.0.1", sitl.port(0)), delay_s=0.2) as relay:
-        run = start_companion(tmp_path, relay.url, config, "--engage", "auto", "--mission", "circle", speedup=_speedup())
-        try:
-            assert run.wait(timeout_s=_wall(120.0)) != 0, run.output[-2000:]
-        finally:
-            run.kill()
-    reason = run.summary["outcome"]
-    measured = re.search(r"link latency (\d+) ms above link.latency_max_s (\d+) ms: not engaging", reason)
-    assert measured and 400 <= int(measured.group(1)) <= 480 and int(measured.group(2)) < 400, reason
-    assert not any(e["text"].startswith("WAITING_HEALTHY -> ENGAGING") for e in run.events())

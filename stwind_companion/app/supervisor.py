@@ -694,6 +694,14 @@ class Supervisor:
         """Telemetry is back after ``gap`` s of vehicle time: resume, yield or land."""
         resumed = self._lost_from or self.state
         self._lost_from = None
+        if gap <= self.link_cfg.timeout_s and resumed in (FlightState.TAKEOFF, FlightState.TRACKING, FlightState.LANDING):
+            # the vehicle's clock shows no gap: this host (or the simulator) stalled, the
+            # link did not; the vehicle flew the last setpoint throughout, so the
+            # controller's state is still its own and the flight goes on unchanged
+            self._event("link", f"no gap in the vehicle's clock ({gap:.2f} s): this host stalled, not the link",
+                        level=logging.WARNING)
+            self._set_state(resumed, "host stall, not a link loss")
+            return
         self.outcome.link_losses.append((self._last_sample.state.time_s, gap))
         self._event("link", f"telemetry back after {gap:.2f} s", level=logging.WARNING)
         status = self.decoder.status
