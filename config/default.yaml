@@ -222,10 +222,11 @@ link:                               # telemetry loss
   # Loop latency (telemetry stamp -> the autopilot has our message, vehicle time, by
   # TIMESYNC every latency_probe_period_s; docs/method.md#latency). Above latency_max_s
   # (median of the last answers) `check` FAILs, `run` refuses to engage, and in flight it
-  # lands. The real firmware's own loop measures 2-6 ms; compensated, the laws fly 200 ms
-  # added at 1.5x the direct link's error (controller.latency_compensation): the limit
-  # keeps a margin above that.
-  latency_max_s: 0.25               # s
+  # lands. The real firmware's own loop measures 2-6 ms. Compensated
+  # (controller.latency_compensation) the 3 kg frame flies 200 ms added at 1.4x its
+  # direct-link error, but the paper's faster-closing vehicle reaches 11x at 100 ms and
+  # limit-cycles at 200 ms: the limit keeps every vehicle short of that.
+  latency_max_s: 0.15               # s
   latency_probe_period_s: 1.0       # s
 
 supervisor:                         # state machine
