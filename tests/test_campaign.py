@@ -12,6 +12,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 pytest.importorskip("dask.distributed")
@@ -257,3 +258,31 @@ def test_sim_command_of_a_default_run_replays_it(tmp_path, capsys):
     assert main(command.split()[1:] + ["--json"]) == 0
     sim = json.loads(capsys.readouterr().out)["results"]["sta-observer"]
     assert sim["mse_y"] == row["mse_y"] and sim["max_err"] == row["max_err"]
+
+
+def test_knobs_reach_the_plant():
+    """Direction, gust, mass and hover-throttle errors, noise level and latency each change the flight."""
+    from stwind_companion.campaign.spec import resolve
+    from stwind_companion.simulation import get_scenario
+
+    campaign = load_campaign("<knobs>", data={"scenarios": ["hover"], "controllers": ["sta-observer"]})
+
+    def fly(**given):
+        params = resolve(get_scenario("hover"), {"duration_s": 7.0, "wind_n": 3.0, **given}, "<knobs>", 1)
+        params.update(scenario="hover", controller="sta-observer")
+        run, _ = simrun.fly(params, campaign.overrides)
+        return run
+
+    north = fly(wind_direction_deg=0.0).force_true_n[-1]  # the ramp (5-7 s) nearly done
+    assert north[0] == pytest.approx(3.0, abs=0.01) and abs(north[1]) < 1e-12
+    east = fly()
+    assert east.force_true_n[-1, 0] == 0.0 and east.force_true_n[-1, 1] == pytest.approx(3.0, abs=0.01)
+    gust = fly(gust_n=2.0, gust_start_s=5.5, gust_duration_s=1.0).force_true_n
+    assert gust[:, 1].max() > east.force_true_n[:, 1].max() + 0.4 and gust[-1, 1] == east.force_true_n[-1, 1]
+    base_z = np.abs(east.position_ned[:, 2] - east.reference_ned[:, 2]).max()
+    heavy, weak = fly(mass_error=0.1), fly(hover_throttle_error=-0.1)
+    for run in (heavy, weak):  # both sink at first: more weight, or less thrust than commanded
+        assert np.abs(run.position_ned[:, 2] - run.reference_ned[:, 2]).max() > 5 * base_z
+    quiet, loud, late = fly(noise=True, noise_scale=0.0), fly(noise=True, noise_scale=3.0), fly(noise=True, noise_scale=0.0, latency_s=0.05)
+    err = lambda r: float(np.sqrt(np.mean(np.sum((r.position_ned - r.reference_ned)[:, :2] ** 2, axis=1))))  # noqa: E731
+    assert err(loud) > 3 * err(quiet) and err(late) > err(quiet)
