@@ -177,3 +177,32 @@ def test_paper_quad_preset_is_the_simulators_default_airframe():
     assert preset.autopilot.angle_max_deg == 45.0
     plus = load_sitl_config(config_dir() / "vehicles" / "sitl-plus-3kg.yaml")
     assert plus.vehicle.mass_kg == 3.0 and plus.vehicle.max_thrust_n == pytest.approx(80.3, abs=0.1)
+
+
+def test_sitl_does_not_import_the_companions_config():
+    import subprocess
+    import sys
+
+    code = ("import sys, sitl.server, sitl.cli, sitl.plant.quadrotor; "
+            "assert 'stwind_companion.config' not in sys.modules, sorted(m for m in sys.modules if m.startswith('stwind'))")
+    assert subprocess.run([sys.executable, "-c", code], capture_output=True, text=True).returncode == 0
+
+
+def test_sim_and_demo_compose_the_two_configs(tmp_path, caplog):
+    from stwind_companion.app.demo import demo_configs
+    from stwind_companion.simulation.configs import check_pair, load_plant
+
+    companion, plant = demo_configs()
+    assert companion.vehicle.mass_kg == plant.vehicle.mass_kg == 1.05
+    assert (plant.autopilot.angle_max_deg, plant.autopilot.mot_thst_hover, plant.autopilot.mot_hover_learn) == (45.0, 0.54, 0)
+    heavy = load_plant("sitl-plus-3kg")
+    assert heavy.vehicle.mass_kg == 3.0 and heavy.autopilot.mot_thst_hover == 0.39
+    with caplog.at_level("WARNING"):
+        check_pair(load_config(), heavy)
+    assert "write vehicle: {mass_kg: 3} in the companion's --config" in caplog.text
+    f = tmp_path / "slow.yaml"
+    f.write_text("sim: {physics_rate_hz: 40.0, telemetry_rate_hz: 40.0}\nautopilot: {loop_rate_hz: 40.0}\n")
+    with pytest.raises(ConfigError, match="sim.physics_rate_hz 40 Hz .* must be at least controller.rate_hz 50 Hz"):
+        check_pair(load_config(), load_plant(path=f))
+    with pytest.raises(ConfigError, match="neither a preset .*paper-quad, sitl-plus-3kg"):
+        load_plant("no-such-vehicle")
