@@ -13,6 +13,18 @@ from test_app_e2e import Run, test_config
 pytestmark = pytest.mark.slow
 
 
+def flown(run) -> list[tuple[str, str]]:
+    """The states and reasons, without the LINK_LOST a stall of this busy host shows at
+    5x (the vehicle's clock had no gap, and the flight went on unchanged)."""
+    out = []
+    for state, reason in run.states:
+        if reason == "host stall, not a link loss":
+            out.pop()  # its LINK_LOST
+        else:
+            out.append((state, reason))
+    return out
+
+
 def test_latency_is_measured_and_a_slow_link_in_flight_lands(tmp_path):
     # the 200 ms of the slow link against a limit well above what a busy machine adds at 5x
     cfg = test_config(mission={"hover": {"duration_s": 30.0}}, link={"latency_max_s": 0.15})
@@ -29,9 +41,9 @@ def test_latency_is_measured_and_a_slow_link_in_flight_lands(tmp_path):
     sup = run.flight.supervisor
     assert marks["baseline_s"] is not None and marks["baseline_s"] < 0.1, marks
     assert sup.decoder.latency.median_s == pytest.approx(0.2 + marks["baseline_s"], abs=0.03)
-    states = [s for s, _ in run.states]
-    assert states[:3] == ["WAITING_HEALTHY", "TRACKING", "LANDING"], run.states
-    landing_reason = run.states[2][1]
+    states = flown(run)
+    assert [s for s, _ in states][:3] == ["WAITING_HEALTHY", "TRACKING", "LANDING"], run.states
+    landing_reason = states[2][1]
     assert landing_reason.startswith("link latency") and "link.latency_max_s 150 ms" in landing_reason
     assert run.outcome.land_confirmed_time_s is not None
     # it landed within seconds of the slow-down, long before the mission's end
@@ -50,11 +62,11 @@ def test_a_slow_link_is_refused_before_engaging(tmp_path):
     assert run.autopilot.handler.setpoints == 0
 
 
-def test_a_stalled_uplink_lands_within_a_second(tmp_path):
+def test_a_stalled_uplink_lands_within_two_seconds(tmp_path):
     """Telemetry keeps coming but nothing reaches the autopilot (a radio whose uplink
-    died): no TIMESYNC answer returns, the missing answers prove the latency above the
-    limit within a second of vehicle time and the companion lands; its LAND gets through
-    once the uplink is back."""
+    died): no TIMESYNC answer returns, and once the missing answers prove the uplink
+    silent for link.timeout_s (0.5 s) the companion lands, within the next periodic probe
+    (1 s) and that; its LAND gets through once the uplink is back."""
     cfg = test_config(mission={"hover": {"duration_s": 30.0}}, link={"latency_max_s": 0.15})
     marks = {}
 
@@ -68,9 +80,9 @@ def test_a_stalled_uplink_lands_within_a_second(tmp_path):
             faults.drop_in_fraction = 0.0
 
     run = Run(tmp_path, cfg, mission="hover", speedup=5.0, on_cycle=stall)
-    states = [s for s, _ in run.states]
-    assert states[:3] == ["WAITING_HEALTHY", "TRACKING", "LANDING"], run.states
-    assert run.states[2][1].startswith("link latency"), run.states
-    assert 0.15 < run.outcome.land_requested_time_s - marks["stalled_at_s"] < 1.2
+    states = flown(run)
+    assert [s for s, _ in states][:3] == ["WAITING_HEALTHY", "TRACKING", "LANDING"], run.states
+    assert states[2][1].startswith("link latency"), run.states
+    assert 0.5 < run.outcome.land_requested_time_s - marks["stalled_at_s"] < 1.7
     assert run.outcome.land_confirmed_time_s is not None
     assert run.flight.supervisor.decoder.latency.median_s < 0.1  # the answers never showed it

@@ -508,8 +508,10 @@ class Supervisor:
         lat = self.decoder.latency
         if len(lat.samples) < LATENCY_SAMPLES_NEEDED:
             return False
-        estimate = lat.estimate_s(now_s) if now_s is not None else lat.median_s
-        return estimate > self.link_cfg.latency_max_s
+        if lat.median_s > self.link_cfg.latency_max_s:
+            return True
+        silent_s = max(self.link_cfg.latency_max_s, self.link_cfg.timeout_s)
+        return now_s is not None and lat.overdue_s(now_s) > silent_s
 
     def _waiting(self, sample) -> None:
         healthy, why = self._healthy()
