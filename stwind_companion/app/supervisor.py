@@ -503,8 +503,9 @@ class Supervisor:
         return True, "healthy"
 
     def _latency_too_high(self, now_s: float | None) -> bool:
-        """The loop latency (the median of at least 3 answers, or more if answers are
-        overdue at sample time ``now_s``) above what the laws tolerate."""
+        """The median of at least 3 answers above what the laws tolerate, or answers
+        overdue at sample time ``now_s`` for as long as a link loss (an uplink that has
+        died; a spike shorter than that is the median's to judge)."""
         lat = self.decoder.latency
         if len(lat.samples) < LATENCY_SAMPLES_NEEDED:
             return False
