@@ -18,6 +18,11 @@ from sitl.config import load_sitl_config  # noqa: E402
 
 FAST_BOOT = {"ready_s": 0.5, "ekf_attitude_s": 1.0, "gps_detected_s": 1.5, "ekf_origin_s": 2.0, "arm_ready_s": 2.5, "ekf_position_s": 8.0}
 """A start-up timeline 10x shorter than ArduCopter's, same order of events."""
+FAST_BOOT_EARLY_GPS = {**FAST_BOOT, "ekf_position_s": 4.0}
+"""FAST_BOOT with the EKF using GPS at 4 s: the companion's flights that boot on the ground."""
+QUICK_BOOT = {"ready_s": 0.2, "ekf_attitude_s": 0.4, "gps_detected_s": 0.6, "ekf_origin_s": 0.8, "arm_ready_s": 1.0,
+              "ekf_position_s": 1.5}
+"""ArduCopter's boot order, shortened further: the EKF uses GPS at 1.5 s of sim time."""
 
 
 def fast_config(**autopilot):

@@ -20,6 +20,7 @@ from sitl.autopilot.params import PAPER_VEHICLE_AUTOPILOT
 from sitl.config import load_sitl_config
 from sitl.plant.wind import RampForce
 from sitl.server import FakeAutopilot
+from sitl_client import FAST_BOOT_EARLY_GPS
 from stwind_companion.app.demo import EXPECTED_STATES, MissionWind, run_demo, start_on_tracking
 from stwind_companion.app.runner import Flight
 from stwind_companion.config import load_config
@@ -28,8 +29,6 @@ from stwind_companion.mavlink import EngageRefused, LinkError
 from stwind_companion.mavlink.link import mavutil
 from stwind_companion.trajectory import Circle
 
-FAST_BOOT = {"ready_s": 0.5, "ekf_attitude_s": 1.0, "gps_detected_s": 1.5, "ekf_origin_s": 2.0, "arm_ready_s": 2.5,
-             "ekf_position_s": 4.0}
 PAPER_CIRCLE_WIND = RampForce((0.0, 5.0, 0.0), 5.0, 2.0)  # paper-circle: 5 N along +y, 0 -> full over 2 s at t = 5 s
 # ArduCopter's own position controller on the paper circle, at the tilt 5 N needs (26 deg):
 # its steady RMSE (baseline figures of docs/arducopter.md#attitude-and-position-controllers)
@@ -53,7 +52,7 @@ class Setup(NamedTuple):
 def test_config(**overrides) -> Setup:
     # At speed-up 5 a stall of a busy test machine counts five times in the loop latency
     # (vehicle time); the latency guard has its own tests with its own limit.
-    base = {"autopilot": {"boot": FAST_BOOT, "guid_options": 8, **PAPER_VEHICLE_AUTOPILOT},
+    base = {"autopilot": {"boot": FAST_BOOT_EARLY_GPS, "guid_options": 8, **PAPER_VEHICLE_AUTOPILOT},
             "mavlink": {"streams": {"sim_truth_hz": 10.0}}, "supervisor": {"engage": "on_guided"},
             "link": {"latency_max_s": 0.3}}
     merged = _merge(base, overrides)
@@ -402,7 +401,7 @@ def test_run_command_against_a_stwind_sitl_process(tmp_path, capsys):
     from stwind_companion.cli import main
 
     sitl_file, cfg_file = tmp_path / "sitl.yaml", tmp_path / "companion.yaml"
-    sitl_file.write_text(yaml.safe_dump({"autopilot": {"boot": FAST_BOOT, "guid_options": 8}}))
+    sitl_file.write_text(yaml.safe_dump({"autopilot": {"boot": FAST_BOOT_EARLY_GPS, "guid_options": 8}}))
     cfg_file.write_text(yaml.safe_dump({"mission": {"hover": {"duration_s": 5.0}}}))
     sitl = subprocess.Popen([sys.executable, "-m", "sitl.cli", "--connect", "udpin:127.0.0.1:0", "--lockstep",
                              "--config", str(sitl_file), "--wind-force", "2", "--wind-dir-deg", "90"],

@@ -17,14 +17,12 @@ import yaml
 from sitl.autopilot.params import PAPER_VEHICLE_AUTOPILOT
 from sitl.config import load_sitl_config
 from sitl.server import FakeAutopilot, free_port
+from sitl_client import QUICK_BOOT
 from stwind_companion.cli import main
 from stwind_companion.config import load_config
 from stwind_companion.service import check as check_module
 from stwind_companion.service.check import FAIL, INFO, PASS, CheckReport, run_check
 
-QUICK_BOOT = {"ready_s": 0.2, "ekf_attitude_s": 0.4, "gps_detected_s": 0.6, "ekf_origin_s": 0.8, "arm_ready_s": 1.0,
-              "ekf_position_s": 1.5}
-"""ArduCopter's boot order, shortened: the EKF uses GPS at 1.5 s of sim time."""
 SPEEDUP = 10.0
 KEY_HEX = "5a" * 32
 

@@ -12,7 +12,7 @@ import time
 
 import pytest
 
-from sitl_client import Client, fast_config, mavlink
+from sitl_client import FAST_BOOT, Client, fast_config, mavlink
 from sitl.autopilot.sim_wind import WIND_START_DELAY_S
 from sitl.server import FakeAutopilot
 from stwind_companion import frames
@@ -76,7 +76,7 @@ def test_mode_changes_acks_and_texts(vehicle):
 
 
 def test_mode_change_fails_armed_without_position():
-    cfg = fast_config(boot={"ready_s": 0.5, "ekf_attitude_s": 1.0, "gps_detected_s": 1.5, "ekf_origin_s": 2.0, "arm_ready_s": 2.5, "ekf_position_s": 30.0})
+    cfg = fast_config(boot={**FAST_BOOT, "ekf_position_s": 30.0})
     with FakeAutopilot(cfg, ["udpin:127.0.0.1:0"], speedup=20.0) as fa:
         c = Client(fa.port)
         assert fa.wait_sim_time(3.0, 5.0)
