@@ -166,5 +166,15 @@ def run_one(params: dict, overrides: dict) -> dict:
 
 
 def run_batch(runs: list[dict], overrides: dict) -> list[dict]:
-    """Runs one after the other in this process: the unit of work of one Dask task."""
-    return [run_one(params, overrides) for params in runs]
+    """Runs one after the other in this process: the unit of work of one Dask task.
+
+    A campaign's mass error is on purpose: the simulator's warning that the companion's
+    mass differs from the plant's is kept out of the log for its runs.
+    """
+    pairing = logging.getLogger("stwind_companion.simulation.configs")
+    level = pairing.level
+    pairing.setLevel(logging.ERROR)
+    try:
+        return [run_one(params, overrides) for params in runs]
+    finally:
+        pairing.setLevel(level)
