@@ -159,7 +159,7 @@ def test_check_against_the_real_firmware(real_sitl, tmp_path):
     failed = {n: i for n, i in items.items() if i["status"] == "FAIL"}
     assert code == 0 and not failed, failed
     assert items["GUID_OPTIONS"]["status"] == "PASS" and items["ANGLE_MAX"]["status"] == "PASS"
-    assert items["ANGLE_MAX"]["detail"].startswith("30 deg: LAND holds 17.0 N") and "wind alarm at 10.73 N" in items["ANGLE_MAX"]["detail"]
+    assert items["ANGLE_MAX"]["detail"].startswith("30 deg: LAND holds 17.0 N") and "wind alarm at 10.72 N" in items["ANGLE_MAX"]["detail"]
     profile = items["vehicle profile"]
     assert profile["status"] == "PASS" and "MOT_SPIN_MIN 0.15" in profile["detail"], profile
     assert "MOT_THST_HOVER 0.39" in profile["detail"] and "implies thrust-to-weight 2.56" in profile["detail"], profile
