@@ -132,8 +132,11 @@ class ArduCopterSitl:
     """
 
     def __init__(self, binary: Path, workdir: Path, params: dict[str, float] | None = None, *,
-                 speedup: float = 5.0, model: str = "+", instance: int = 0, defaults: Path | None = None):
+                 speedup: float = 5.0, model: str = "+", instance: int = 0, defaults: Path | None = None,
+                 scripts: tuple[Path, ...] = ()):
         self.binary = Path(binary)
+        self.scripts = tuple(Path(p) for p in scripts)
+        """Lua scripts for ``scripts/`` beside the firmware (they run with SCR_ENABLE 1)."""
         self.workdir = Path(workdir)
         self.params = dict(params or {})
         self.speedup = float(speedup)
@@ -164,6 +167,10 @@ class ArduCopterSitl:
     def start(self, timeout_s: float = 30.0) -> ArduCopterSitl:
         """Start the process and wait until SERIAL0 accepts connections."""
         self.workdir.mkdir(parents=True, exist_ok=True)
+        if self.scripts:
+            (self.workdir / "scripts").mkdir(exist_ok=True)
+            for script in self.scripts:
+                shutil.copy(script, self.workdir / "scripts" / script.name)
         extra = write_params(self.workdir / "test.parm", self.params)
         defaults = f"{self.defaults},{extra}"
         cmd = [str(self.binary), "-w", "--model", self.model, "--speedup", f"{self.speedup:g}",

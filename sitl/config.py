@@ -229,6 +229,7 @@ class AutopilotConfig:
     fs_ekf_thresh: float = num(gt=0)
     lockstep_timeout_s: float = num(gt=0)
     signing_key_hex: str
+    companion_watchdog: bool
     psc: PositionControlConfig
     boot: AutopilotBootConfig
     land_detector: LandDetectorConfig

@@ -116,6 +116,9 @@ autopilot:                          # the fake ArduCopter (sitl.autopilot, stwin
   home: [-35.3632621, 149.1652374, 584.0]
   guid_options: 0                   # GUID_OPTIONS bitmask; 8 = SET_ATTITUDE_TARGET thrust as thrust
   guid_timeout_s: 3.0               # s, GUID_TIMEOUT (ArduCopter default 3, range 0.1-5)
+  # The companion's Lua watchdog (stwind_companion/service/stwind_watchdog.lua) installed
+  # with SCR_ENABLE 1: BRAKE when setpoints stop (docs/arducopter.md#companion-watchdog).
+  companion_watchdog: false
   # ANGLE_MAX: ArduCopter's default 30 deg. LAND (the wind alarm's hand-over) holds
   # position only up to m g tan(ANGLE_MAX): 5.9 N at 30 deg for the 1.05 kg vehicle,
   # below the 6.5 N alarm level; the demo's scenario raises it to 45 deg (10.3 N,

@@ -60,8 +60,10 @@ def real_sitl(arducopter_binary, real_sitl_netns, tmp_path):
     copter.parm plus ``params``) in ``tmp_path/sitl``; every one is killed at teardown."""
     started: list[ArduCopterSitl] = []
 
-    def start(params: dict | None = None, *, speedup: float = REAL_SITL_SPEEDUP, name: str = "sitl") -> ArduCopterSitl:
-        sitl = ArduCopterSitl(arducopter_binary, tmp_path / name, params, speedup=speedup, instance=len(started))
+    def start(params: dict | None = None, *, speedup: float = REAL_SITL_SPEEDUP, name: str = "sitl",
+              scripts: tuple = ()) -> ArduCopterSitl:
+        sitl = ArduCopterSitl(arducopter_binary, tmp_path / name, params, speedup=speedup, instance=len(started),
+                              scripts=scripts)
         started.append(sitl)
         try:
             return sitl.start()

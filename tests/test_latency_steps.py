@@ -11,16 +11,15 @@ from the companion's flight log.
 
 from __future__ import annotations
 
-import contextlib
 import re
 
 import numpy as np
 import pytest
 from pymavlink import mavutil
 
+from both_autopilots import AUTOPILOTS, autopilot
 from mavlink_relay import MavlinkRelay
-from real_sitl_harness import COMPANION_3KG, SITL_PARAMS, ground_station, start_companion, write_config
-from stwind_companion import compare
+from real_sitl_harness import COMPANION_3KG, ground_station, start_companion, write_config
 from stwind_companion.config import load_config
 from test_real_sitl_faults import ALARM_3KG, WIND_M_S, Watch, window, xy_error
 
@@ -37,36 +36,7 @@ NO_DELAY_STEADY_M = 0.015
 STEADY_BOUND_M = (0.02, 3.0 * NO_DELAY_STEADY_M, 5.0 * NO_DELAY_STEADY_M)
 """What each step must fly: <= 2 cm at 50 ms, within 3x of the direct link at 100 ms and
 5x at 200 ms."""
-AUTOPILOTS = ["fake", pytest.param("real", marks=pytest.mark.real_sitl)]
 mavlink = mavutil.mavlink
-
-
-class _FakeUrls:
-    """The fake's two links in the shape of ArduCopterSitl's ``port`` / ``url``."""
-
-    def __init__(self, urls: tuple[str, str]):
-        self._urls = urls
-
-    def url(self, serial: int) -> str:
-        return self._urls[0 if serial == 0 else 1]
-
-    def port(self, serial: int) -> int:
-        return int(self.url(serial).rsplit(":", 1)[1])
-
-
-@contextlib.contextmanager
-def autopilot(kind: str, request, workdir):
-    """The fake (``stwind-sitl``, the 3 kg preset, its state-estimate model) or the real
-    firmware, both in a 5 m/s wind from the west, GUID_OPTIONS 8, at ``SPEEDUP``."""
-    if kind == "fake":
-        with compare.fake_autopilot(workdir, WIND_M_S, compare.PRESET, SPEEDUP, seed=1) as urls:
-            fake = _FakeUrls(urls)
-            gcs = ground_station(fake, serial=1)
-            assert gcs.set_param("GUID_OPTIONS", 8) == 8  # as SITL_PARAMS sets it on the real one
-            gcs.conn.close()
-            yield fake
-    else:
-        yield request.getfixturevalue("real_sitl")({**SITL_PARAMS, "SIM_WIND_SPD": WIND_M_S}, speedup=SPEEDUP)
 
 
 def _wall(vehicle_s: float) -> float:
@@ -79,7 +49,7 @@ def test_latency_50_100_200_ms_flies_without_a_limit_cycle(kind, request, tmp_pa
     (its last 20 s, one circle period) inside its bound."""
     duration_s = STEP_S * len(LATENCY_STEPS_S)
     config = write_config(tmp_path, COMPANION_3KG, ALARM_3KG, {"mission": {"circle": {"duration_s": duration_s}}})
-    with autopilot(kind, request, tmp_path) as ap, \
+    with autopilot(kind, request, tmp_path, WIND_M_S, SPEEDUP) as ap, \
             MavlinkRelay(("127.0.0.1", ap.port(0)), delay_s=LATENCY_STEPS_S[0] / 2) as relay:
         run = start_companion(tmp_path, relay.url, config, "--engage", "auto", "--mission", "circle", speedup=SPEEDUP)
         try:
@@ -115,7 +85,7 @@ def test_latency_400_ms_is_refused_before_engaging(request, tmp_path, kind="real
     """400 ms of round trip from the start: above link.latency_max_s, the companion does
     not engage and says why (the fake's own refusal: tests/test_app_latency_guard.py)."""
     config = write_config(tmp_path, COMPANION_3KG, ALARM_3KG, {"supervisor": {"healthy_timeout_s": 60.0}})
-    with autopilot(kind, request, tmp_path) as ap, MavlinkRelay(("127.0.0.1", ap.port(0)), delay_s=0.2) as relay:
+    with autopilot(kind, request, tmp_path, WIND_M_S, SPEEDUP) as ap, MavlinkRelay(("127.0.0.1", ap.port(0)), delay_s=0.2) as relay:
         run = start_companion(tmp_path, relay.url, config, "--engage", "auto", "--mission", "circle", speedup=SPEEDUP)
         try:
             assert run.wait(timeout_s=_wall(90.0)) != 0, run.output[-2000:]

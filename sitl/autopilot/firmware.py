@@ -38,6 +38,7 @@ from sitl.autopilot.modes import MODES, FlightMode, Mode, ModeOutput, mode_from_
 from sitl.autopilot.motors import angle_boost
 from sitl.autopilot.params import SITL_MAVLINK_CHANNELS, AutopilotParameters
 from sitl.autopilot.poscontrol import PositionController
+from sitl.autopilot.scripts import CompanionWatchdog
 from sitl.autopilot.shaping import ShapedTarget
 from stwind_companion import frames
 from stwind_companion.control import Reference, VehicleState
@@ -79,6 +80,7 @@ class Firmware:
         self.land_detector = LandDetector(ap.land_detector, config.vehicle.weight_n, plant.max_thrust_n, landed=not airborne)
         self.arming = Arming(self, ap.arming_delay_s, ap.land_detector.disarm_after_s)
         self.failsafe = EkfFailsafe(self)
+        self.scripts = [CompanionWatchdog(self)] if ap.companion_watchdog else []
         self._t0 = plant.time_s
         plant.set_thrust_linearization_expo(self.params.thrust_expo)
         self.params.on_change("MOT_THST_EXPO", plant.set_thrust_linearization_expo)
@@ -269,6 +271,8 @@ class Firmware:
 
     def attitude_target(self, type_mask: int, q, body_rates: Vec3, thrust: float) -> None:
         """SET_ATTITUDE_TARGET, for the current mode (only the guided ones fly it)."""
+        for script in self.scripts:
+            script.on_attitude_target()
         self.flight_mode.attitude_target(type_mask, q, body_rates, thrust)
 
     def position_target(self, type_mask: int, frame: int, position, velocity, acceleration, yaw: float, yaw_rate: float) -> None:
@@ -299,6 +303,8 @@ class Firmware:
         state = self.estimate()
         self.land_detector.update_accel(state, dt)
         self.failsafe.check(t)
+        for script in self.scripts:
+            script.step()
         if not self.armed or (self.land_complete and not self.flight_mode.taking_off):
             self.spool = 0.0  # ground idle
         elif self.arming.delay_over(t):

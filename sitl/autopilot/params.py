@@ -71,6 +71,12 @@ class ParameterTable:
         self._names = [p.name for p in params]
         self._listeners: dict[str, list[Callable[[float], None]]] = {}
 
+    def add(self, param: Parameter) -> None:
+        """A parameter that appears at run time (an ArduPilot script's ``param:add_param``)."""
+        if param.name not in self._params:
+            self._params[param.name] = param
+            self._names.append(param.name)
+
     def __len__(self) -> int:
         return len(self._names)
 

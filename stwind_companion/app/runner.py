@@ -47,6 +47,8 @@ class ConnectInfo:
     hover_throttle: float
     hover_throttle_reported: bool
     streams: dict
+    watchdog_mode: int | None = None
+    """STW_WD_MODE of the autopilot's companion watchdog script; None when not installed."""
 
 
 def flight_metrics(record, alarm_force_n: float) -> dict:
@@ -121,13 +123,18 @@ class Flight:
         hover = vehicle.read_hover_throttle()
         if hover is None:
             log.warning("MOT_THST_HOVER unreadable: assuming %.2f, the online thrust scale will correct it", DEFAULT_HOVER_THROTTLE)
+        watchdog = vehicle.probe_param("STW_WD_MODE")
         self.info = ConnectInfo(guid, angle_max, hover or DEFAULT_HOVER_THROTTLE, hover is not None,
-                                dict(report.interval_result))
+                                dict(report.interval_result), None if watchdog is None else int(watchdog))
+        if watchdog is None:
+            log.info("no companion watchdog on the autopilot (STW_WD_MODE): a link loss levels the vehicle "
+                     "after GUID_TIMEOUT and it drifts (docs/arducopter.md#companion-watchdog)")
         if angle_max is not None:
             log.info("autopilot ANGLE_MAX %.0f deg: LAND holds up to %.1f N", math.degrees(angle_max),
                      land_capacity_n(cfg.vehicle.mass_kg, angle_max))
         self.supervisor = Supervisor(cfg, vehicle, self.controller, self.mission, hover_throttle=self.info.hover_throttle,
-                                     autopilot_angle_max_rad=angle_max, flight_log=self.flight_log)
+                                     autopilot_angle_max_rad=angle_max, flight_log=self.flight_log,
+                                     watchdog_mode=self.info.watchdog_mode)
         return self.info
 
     # --- the loop --------------------------------------------------------------------

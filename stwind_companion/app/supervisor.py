@@ -54,7 +54,7 @@ from stwind_companion.control.controllers import MIN_THRUST_COSINE
 from stwind_companion.control.types import Reference
 from stwind_companion.trajectory import Join
 from stwind_companion.frames import GRAVITY_M_S2, euler_from_quaternion, tilt_angle
-from stwind_companion.mavlink.commands import TxStatus
+from stwind_companion.mavlink.commands import ParamRead, TxStatus
 from stwind_companion.mavlink.setpoint import SetpointEncoder, SetpointError
 from stwind_companion.mavlink.telemetry import MODE_GUIDED, MODE_LAND
 from stwind_companion.mavlink.vehicle import land_capacity_n
@@ -77,6 +77,9 @@ CAPACITY_MARGIN = 0.75
 
 LATENCY_SAMPLES_NEEDED = 3
 """TIMESYNC answers before the loop latency counts as measured (engaging waits for them)."""
+WATCHDOG_GRACE_S = 2.0
+"""After a link loss, how long (vehicle s) a switch to the watchdog's mode is still taken
+for the watchdog's (its heartbeat may follow the first telemetry)."""
 OVERDUE_PROBE_PERIOD_S = 0.1
 """TIMESYNC probe period (vehicle s) while an answer is overdue."""
 
@@ -131,8 +134,13 @@ class Supervisor:
     """Drives one flight; call :meth:`step` after every ``vehicle.pump``."""
 
     def __init__(self, config, vehicle, controller, mission, *, hover_throttle: float,
-                 autopilot_angle_max_rad: float | None = None, flight_log=None):
+                 autopilot_angle_max_rad: float | None = None, flight_log=None, watchdog_mode: int | None = None):
         self.config = config
+        self.watchdog_mode = watchdog_mode
+        """The mode the autopilot's companion watchdog switches to when our setpoints stop
+        (STW_WD_MODE, docs/arducopter.md#companion-watchdog); None without the script."""
+        self._link_back_at: float | None = None
+        self._watchdog_read = None  # ParamRead of STW_WD_MODE once the vehicle is healthy
         self.vehicle = vehicle
         self.decoder = vehicle.decoder
         self.ctl = controller
@@ -207,6 +215,11 @@ class Supervisor:
     def start(self) -> None:
         """Connection set up (streams, parameters): start waiting for a healthy vehicle."""
         self._set_state(FlightState.WAITING_HEALTHY, "connected")
+        if self.watchdog_mode is not None:
+            self._announce_watchdog()
+
+    def _announce_watchdog(self) -> None:
+        self._event("watchdog", f"companion watchdog on the autopilot: mode {self.watchdog_mode} when setpoints stop")
 
     def request_landing(self, reason: str) -> None:
         """Land now if the companion is in control (e.g. the service is stopping)."""
@@ -295,14 +308,17 @@ class Supervisor:
             self._disarmed()
             return
         if self.state in (FlightState.TRACKING, FlightState.TAKEOFF) and not status.guided:
-            self._yield(status)
+            if self._watchdog_braked(status):
+                self._begin_landing(f"the autopilot's watchdog switched to {status.mode} during the link loss")
+            else:
+                self._yield(status)
         elif self.state is FlightState.LANDING and not status.guided:
             if status.custom_mode == MODE_LAND:
                 if self.outcome.land_confirmed_time_s is None:
                     self.outcome.land_confirmed_time_s = self._vehicle_time()
                     self._event("land", "LAND confirmed by HEARTBEAT")
-            else:
-                self._yield(status)
+            elif not (status.custom_mode == self.watchdog_mode and self._land_tx is not None):
+                self._yield(status)  # else: braked by the watchdog, our LAND on its way
         elif self.state is FlightState.ENGAGING and self._engage_step in ("arm", "takeoff") and not status.guided:
             self._yield(status)
         elif self.state is FlightState.LINK_LOST and not status.guided:
@@ -314,8 +330,29 @@ class Supervisor:
                 self.outcome.land_requested_time_s = self.outcome.land_requested_time_s or t
                 self.outcome.land_confirmed_time_s = self.outcome.land_confirmed_time_s or t
                 self._set_state(FlightState.LANDING, "no position telemetry; the autopilot is in LAND")
+            elif self._watchdog_braked(status):
+                self._lost_from = None
+                self._begin_landing(f"the autopilot's watchdog switched to {status.mode} during the link loss")
             else:
                 self._yield(status)
+
+    def _poll_watchdog_read(self) -> None:
+        """STW_WD_MODE, read (asynchronously: no script, no reply, no cost) once the vehicle
+        is healthy if connect found none: the script's parameters appear a few seconds
+        after the autopilot boots, and SITL's clock starts with our connection."""
+        tx = self._watchdog_read
+        if tx is not None and tx.value is not None:
+            self._watchdog_read = None
+            self.watchdog_mode = int(tx.value)
+            self._announce_watchdog()
+
+    def _watchdog_braked(self, status) -> bool:
+        """The mode is the companion watchdog's and our setpoints had stopped (a link loss in
+        progress or just over): the autopilot braked for us, no pilot chose it."""
+        if self.watchdog_mode is None or status.custom_mode != self.watchdog_mode:
+            return False
+        recent = self._link_back_at is not None and self._vehicle_time() - self._link_back_at <= WATCHDOG_GRACE_S
+        return self.state is FlightState.LINK_LOST or recent
 
     def _yield(self, status) -> None:
         self._cancel_pending(f"pilot selected {status.mode}")
@@ -377,6 +414,8 @@ class Supervisor:
                 return
         if self.compensate_latency and self.decoder.latency.median_s is not None:
             self.ctl.latency_s = self.decoder.latency.median_s
+        if self._watchdog_read is not None:
+            self._poll_watchdog_read()
         if self.state in FLYING_STATES:
             self._alarm(state.time_s, force)
         if self.state is FlightState.TRACKING and self._latency_too_high(state.time_s):
@@ -517,6 +556,8 @@ class Supervisor:
     def _waiting(self, sample) -> None:
         healthy, why = self._healthy()
         status = self.decoder.status
+        if healthy and self._watchdog_read is None and self.watchdog_mode is None:
+            self._watchdog_read = self.vehicle.submit(ParamRead("STW_WD_MODE", self.config.mavlink.param_timeout_s, 0))
         if self.policy == "auto":
             if status is not None and status.armed:
                 self._finish(False, "vehicle already armed: auto engage starts from a disarmed vehicle on the ground",
@@ -706,10 +747,13 @@ class Supervisor:
             self._set_state(resumed, "host stall, not a link loss")
             return
         self.outcome.link_losses.append((self._last_sample.state.time_s, gap))
+        self._link_back_at = self._last_sample.state.time_s
         self._event("link", f"telemetry back after {gap:.2f} s", level=logging.WARNING)
         status = self.decoder.status
         why = f"link back after {gap:.1f} s"
-        if status is not None and status.custom_mode == MODE_LAND:
+        if status is not None and status.custom_mode == self.watchdog_mode and resumed is not FlightState.LANDING:
+            self._begin_landing(f"{why}: the autopilot's watchdog had switched to {status.mode}")
+        elif status is not None and status.custom_mode == MODE_LAND:
             if self.outcome.land_requested_time_s is None:
                 self.outcome.land_requested_time_s = self._vehicle_time()
             self._set_state(FlightState.LANDING, f"{why}, vehicle in LAND")

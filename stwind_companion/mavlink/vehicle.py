@@ -208,6 +208,15 @@ class VehicleLink:
         except CommandFailed:
             return None
 
+    def probe_param(self, name: str) -> float | None:
+        """One read, no retries: for a parameter that only exists when something optional is
+        installed (ArduPilot does not answer an unknown name), so its absence costs one
+        timeout and not the retries."""
+        try:
+            return self.execute(commands.ParamRead(name, self.param_timeout_s, 0)).value
+        except CommandFailed:
+            return None
+
     def check_guid_options(self, set_if_missing: bool) -> int:
         """GUID_OPTIONS must have bit 3 (docs/arducopter.md#set_attitude_target); refuse, or set it when allowed."""
         read = self.read_param("GUID_OPTIONS")
