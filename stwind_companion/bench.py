@@ -133,7 +133,8 @@ def main(args) -> int:
     if "campaign" in result:
         c = result["campaign"]
         print(f"campaign engine: {c['runs']} runs on {c['workers']} workers, {c['sim_s_per_wall_s_per_core']:.1f} simulated s per wall s "
-              f"per core ({c['sim_s_per_wall_s_per_core_with_startup']:.1f} with cluster start-up) = {c['ratio']:.2f}x the single run")
+              f"per core ({c['sim_s_per_wall_s_per_core_with_startup']:.1f} with cluster start-up, {c['run_sim_s_per_wall_s']:.1f} inside "
+              f"the runs) = {c['ratio']:.2f}x the single run")
     for kind, r in result["loop_latency"].items():
         if isinstance(r, dict) and "median_us" in r:
             print(f"loop latency {kind:<11} median {r['median_us']:8.1f} us   p99 {r['p99_us']:8.1f} us")

@@ -224,7 +224,7 @@ def plot_trials(summary: dict, path: Path) -> Path:
     ax.plot(numbers, scores, "o", ms=4, label="trial")
     ax.plot(numbers, np.minimum.accumulate(scores), "-", label="best so far")
     ax.axhline(summary["start_score"], color="red", ls="--", lw=1, label=f"start {summary['start_score']:.4f}")
-    ax.axhline(summary["defaults_score"], color="gray", ls=":", lw=1, label=f"vehicle's gains {summary['defaults_score']:.4f}")
+    ax.axhline(summary["defaults_score"], color="gray", ls=":", lw=1, label=f"the config's own gains {summary['defaults_score']:.4f}")
     ax.set_yscale("log")
     ax.set_xlabel("trial")
     ax.set_ylabel(f"score (p95 {summary['metric']} + penalties, m)")
