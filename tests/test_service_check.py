@@ -142,6 +142,23 @@ def test_check_says_what_drift_guid_timeout_allows(tmp_path, timeout_s, drift_m,
     assert ("recommended 0.5 s (drift up to 1.0 m): param set GUID_TIMEOUT 0.5" in item.detail) == recommends
 
 
+@pytest.mark.parametrize("installed", [True, False])
+def test_check_reports_the_companion_watchdog(tmp_path, installed):
+    """With the watchdog script the autopilot answers STW_WD_TMO / STW_WD_MODE: PASS with its
+    mode and timeout; without, INFO (stock ArduCopter flies the companion) with the fix."""
+    fa = fake({"companion_watchdog": installed})
+    try:
+        report = check(tmp_path, {}, f"udpout:127.0.0.1:{fa.port}")
+    finally:
+        fa.stop()
+    item = report.item("companion watchdog")
+    if installed:
+        assert item.status == PASS and item.detail.startswith("installed: mode 17 (17 = BRAKE) 0.3 s"), item.detail
+    else:
+        assert item.status == INFO and item.detail.startswith("not installed"), item.detail
+        assert "stwind_watchdog.lua to APM/scripts/" in item.fix and "SCR_ENABLE 1" in item.fix, item.fix
+
+
 @pytest.mark.parametrize("case", list(CASES))
 def test_check_fails_with_the_right_message(tmp_path, case):
     autopilot, companion, expected = CASES[case]

@@ -167,6 +167,7 @@ def run_check(config_path=None, url: str | None = None, *, time_scale: float = 1
         _ekf(report, config, vehicle, traffic)
         _guid_options(report, config, vehicle)
         _guid_timeout(report, config, vehicle)
+        _watchdog(report, vehicle)
         _latency(report, config, vehicle)
         _profile(report, config, vehicle)
         _angle_max(report, config, vehicle)
@@ -457,6 +458,27 @@ def _guid_timeout(report: CheckReport, config, vehicle) -> None:
         text += (f"; recommended {RECOMMENDED_GUID_TIMEOUT_S:g} s (drift up to "
                  f"{hold_drift_m(config, RECOMMENDED_GUID_TIMEOUT_S):.1f} m): param set GUID_TIMEOUT {RECOMMENDED_GUID_TIMEOUT_S:g}")
     report.add("GUID_TIMEOUT", PASS, text)
+
+
+WATCHDOG_SCRIPT = Path(__file__).resolve().parent / "stwind_watchdog.lua"
+"""The autopilot-side watchdog the deploy guide installs (docs/arducopter.md#companion-watchdog)."""
+
+
+def _watchdog(report: CheckReport, vehicle) -> None:
+    """The companion watchdog script: present (its parameters answer) or not. Its absence
+    is no FAIL (stock ArduCopter flies the companion), but the drift after a link loss is
+    then the wind's."""
+    timeout_s, mode = vehicle.probe_param("STW_WD_TMO"), vehicle.probe_param("STW_WD_MODE")
+    if timeout_s is None or mode is None:
+        report.add("companion watchdog", INFO,
+                   "not installed: after a link loss the vehicle flies the last target for GUID_TIMEOUT, then levels "
+                   "and drifts with its speed and the wind (7.6 m in a 5 s cut in a 5 m/s wind, 3 kg frame)",
+                   f"copy {WATCHDOG_SCRIPT} to APM/scripts/ on the autopilot and set SCR_ENABLE 1 (reboot): it "
+                   "brakes 0.3 s after the last setpoint (1.75 m in the same cut)")
+        return
+    report.add("companion watchdog", PASS,
+               f"installed: mode {int(mode)} (17 = BRAKE) {timeout_s:.2g} s after the last setpoint in GUIDED; "
+               "the companion lands when the link is back")
 
 
 MOTOR_PARAMS = ("MOT_THST_HOVER", "MOT_HOVER_LEARN", "MOT_THST_EXPO", "MOT_SPIN_ARM", "MOT_SPIN_MIN", "MOT_SPIN_MAX")
