@@ -189,7 +189,7 @@ def test_sitl_does_not_import_the_companions_config():
 
 
 def test_sim_and_demo_compose_the_two_configs(tmp_path, caplog):
-    from stwind_companion.app.demo import demo_configs
+    from stwind_companion.app.demo import demo_configs, wind_scale
     from stwind_companion.simulation.configs import check_pair, load_plant
 
     companion, plant = demo_configs()
@@ -197,6 +197,9 @@ def test_sim_and_demo_compose_the_two_configs(tmp_path, caplog):
     assert (plant.autopilot.angle_max_deg, plant.autopilot.mot_thst_hover, plant.autopilot.mot_hover_learn) == (45.0, 0.54, 0)
     heavy = load_plant("sitl-plus-3kg")
     assert heavy.vehicle.mass_kg == 3.0 and heavy.autopilot.mot_thst_hover == 0.39
+    # the demo's winds keep their place between the capacity-relative levels on any vehicle
+    assert wind_scale(plant) == 1.0
+    assert wind_scale(heavy) == pytest.approx(3.0 * math.tan(math.radians(30.0)) / 1.05)
     with caplog.at_level("WARNING"):
         check_pair(load_config(), heavy)
     assert "write vehicle: {mass_kg: 3} in the companion's --config" in caplog.text

@@ -11,7 +11,9 @@ past the 6.5 N alarm -> wind alarm -> LAND -> touchdown, then disarmed or report
 detector tolerates: docs/arducopter.md#land-and-the-land-detector). A live one-line status, then a summary; logs
 (``flight.tlog``, ``cycles.csv``, ``events.csv``, ``summary.json``) and the figure
 ``flight.png`` go to ``--out``. The exit status is 0 only if the flight went as
-described (:func:`check_demo`).
+described (:func:`check_demo`). Another simulated vehicle (``--vehicle``) flies the
+same winds scaled by its LAND capacity (:func:`wind_scale`), so they keep their place
+between its capacity-relative warning and alarm levels.
 """
 
 from __future__ import annotations
@@ -33,6 +35,8 @@ PAPER_WIND_N = 5.0
 RAMP_START_S = 40.0
 RAMP_TO_N = 8.0
 RAMP_RATE_N_S = 0.25
+PAPER_MASS_KG, PAPER_ANGLE_MAX_DEG = 1.05, 45.0
+"""The vehicle the demo's winds are given for (config/vehicles/paper-quad.yaml)."""
 DEMO_OVERRIDES = {
     "supervisor": {"engage": "auto"},
     "mavlink": {"set_guid_options": True, "streams": {"sim_truth_hz": 10.0}},
@@ -79,13 +83,22 @@ class MissionWind:
         return self.inner.air_velocity_ned
 
 
-def demo_wind_profile():
-    """5 N along +y ramped in over 2 s at t = 5 s, then +3 N at 0.25 N/s from t = 40 s."""
+def demo_wind_profile(scale: float = 1.0):
+    """5 N along +y ramped in over 2 s at t = 5 s, then +3 N at 0.25 N/s from t = 40 s,
+    all x ``scale``: the same fractions of LAND's capacity on another vehicle."""
     from sitl.plant.wind import RampForce, SumForce
 
-    extra = RAMP_TO_N - PAPER_WIND_N
-    return SumForce(RampForce((0.0, PAPER_WIND_N, 0.0), 5.0, 2.0),
-                    RampForce((0.0, extra, 0.0), RAMP_START_S, extra / RAMP_RATE_N_S))
+    extra = (RAMP_TO_N - PAPER_WIND_N) * scale
+    return SumForce(RampForce((0.0, PAPER_WIND_N * scale, 0.0), 5.0, 2.0),
+                    RampForce((0.0, extra, 0.0), RAMP_START_S, (RAMP_TO_N - PAPER_WIND_N) / RAMP_RATE_N_S))
+
+
+def wind_scale(plant) -> float:
+    """The simulated vehicle's LAND capacity m g tan(ANGLE_MAX) over the paper vehicle's at
+    45 deg (1 for the default preset), so the demo's winds keep their place between the
+    capacity-relative warning and alarm levels."""
+    own = plant.vehicle.mass_kg * math.tan(math.radians(plant.autopilot.angle_max_deg))
+    return own / (PAPER_MASS_KG * math.tan(math.radians(PAPER_ANGLE_MAX_DEG)))
 
 
 def start_on_tracking(flight, wind: MissionWind) -> None:
@@ -146,7 +159,7 @@ def run_demo(speedup: float | None = None, out_dir: str | Path = "stwind-demo", 
     from stwind_companion.app.runner import Flight
 
     cfg, plant = demo_configs(config_path, vehicle, sitl_config_path)
-    wind = MissionWind(demo_wind_profile())
+    wind = MissionWind(demo_wind_profile(wind_scale(plant)))
     wall0 = time.monotonic()
     autopilot = FakeAutopilot(plant, links=["udpin:127.0.0.1:0"], lockstep=speedup is None, speedup=speedup, wind=wind)
     flight = None
