@@ -120,9 +120,9 @@ autopilot:                          # the fake ArduCopter (sitl.autopilot, stwin
   # with SCR_ENABLE 1: BRAKE when setpoints stop (docs/arducopter.md#companion-watchdog).
   companion_watchdog: false
   # ANGLE_MAX: ArduCopter's default 30 deg. LAND (the wind alarm's hand-over) holds
-  # position only up to m g tan(ANGLE_MAX): 5.9 N at 30 deg for the 1.05 kg vehicle,
-  # below the 6.5 N alarm level; the demo's scenario raises it to 45 deg (10.3 N,
-  # sitl.autopilot.params.PAPER_VEHICLE_AUTOPILOT). Applied to the built-in position
+  # position only up to m g tan(ANGLE_MAX): 5.9 N at 30 deg for the 1.05 kg vehicle, and
+  # the companion sets its alarm levels as fractions of that; the paper's scenarios fly
+  # 45 deg (10.3 N, config/vehicles/paper-quad.yaml). Applied to the built-in position
   # controller only, never to SET_ATTITUDE_TARGET (the companion limits tilt).
   angle_max_deg: 30.0               # deg (parameter ANGLE_MAX 3000 cdeg)
   land_speed_m_s: 0.5               # m/s, LAND_SPEED 50 cm/s (final descent)

@@ -421,11 +421,12 @@ def default_config_path() -> Path:
     return config_dir() / "default.yaml"
 
 
-_OLD_KEYS = {
+_SIMULATOR_VEHICLE_KEYS = {
     ("vehicle", "arm_length_m"), ("vehicle", "inertia_kg_m2"), ("vehicle", "thrust_coefficient_n_s2"),
     ("vehicle", "torque_coefficient_n_m_s2"), ("vehicle", "max_rotor_speed_rad_s"), ("vehicle", "min_rotor_speed_rad_s"),
     ("vehicle", "motor_time_constant_s"), ("vehicle", "rotor_inertia_kg_m2"), ("vehicle", "frame"),
 }
+"""Keys an older companion config had in ``vehicle``: now the simulator's (``sitl/defaults.yaml``)."""
 
 
 def _refuse_simulator_keys(data: dict, origins: Origins) -> None:
@@ -435,7 +436,7 @@ def _refuse_simulator_keys(data: dict, origins: Origins) -> None:
             raise origins.error(section, "the simulator's settings are no longer in the companion's config: move "
                                 "this section to a file for stwind-sitl --config / sim|demo --sitl-config "
                                 "(sitl/defaults.yaml has every key)")
-    for section, key in sorted(_OLD_KEYS):
+    for section, key in sorted(_SIMULATOR_VEHICLE_KEYS):
         if key in (data.get(section) or {}):
             raise origins.error(f"{section}.{key}", "the airframe's rotor constants, inertia and motor lag are the "
                                 "simulator's (its vehicle section, sitl/defaults.yaml); the companion needs only "
