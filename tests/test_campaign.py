@@ -129,7 +129,8 @@ def test_serial_table_has_every_run_and_outcome(serial_table):
     assert calm["outcome"] == "tracking" and calm["max_err"] < 0.05
     strong = by[("sta-observer", 8.0, 135.0)]
     assert strong["alarm_time_s"] is not None and 2.0 < strong["alarm_time_s"] < 2.5  # 6.5 N at 1.08 s, held 1 s
-    assert strong["outcome"] == "alarm" and strong["detection_delay_s"] > 0.9
+    assert strong["outcome"] == "alarm" and strong["detection_delay_s"] > 0.9 and not strong["missed_alarm"]
+    assert strong["peak_force_true_n"] == pytest.approx(8.0, abs=0.01) and strong["alarm_level_n"] == pytest.approx(6.5, abs=1e-3)
     assert all(r["wall_s"] > 0 and r["sim_s"] == pytest.approx(3.0, abs=0.03) for r in rows)
 
 
@@ -239,7 +240,8 @@ def test_report_figures_and_replays(serial_table):
     assert [Path(f).name for f in result["figures"]] == ["errors.png", "outcomes.png", "alarms.png"]
     assert all(Path(f).stat().st_size > 10_000 for f in result["figures"])
     alarms = result["alarms"]["sta-observer"]
-    assert alarms["runs"] == 12 and alarms["false_alarms"] == 0 and len(alarms["delays_s"]) >= 1
+    assert alarms["runs"] == 12 and alarms["false_alarms"] == 0 and alarms["missed"] == 0 and len(alarms["delays_s"]) >= 1
+    assert result["alarms"]["sta"]["missed"] is None  # no observer, no estimate to alarm on
     assert result["text"].count("campaign replay") == 3
     worst = result["worst"][0]
     row = next(r for r in table.read_table(out).to_pylist() if r["key"] == worst)

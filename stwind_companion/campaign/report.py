@@ -109,24 +109,20 @@ def plot_outcomes(rows: list[dict], path: Path) -> Path:
 
 
 def alarm_counts(rows: list[dict]) -> dict:
-    """Per controller: alarm delays (s), false alarms, missed alarms (force above the level,
-    no alarm; None for controllers without an observer: they have no estimate to alarm on)."""
+    """Per controller: alarm delays (s), false alarms, missed alarms (the true force above the
+    level longer than the alarm's hold, no alarm; None for controllers without an observer:
+    they have no estimate to alarm on)."""
     out = {}
     for controller in sorted({r["controller"] for r in rows}):
         rs = [r for r in rows if r["controller"] == controller and r["error"] is None]
         out[controller] = {
             "delays_s": [r["detection_delay_s"] for r in rs if r["detection_delay_s"] is not None],
             "false_alarms": sum(1 for r in rs if r["false_alarm"]),
-            "missed": sum(1 for r in rs if r["alarm_time_s"] is None and _peak_force(r) > r["alarm_level_n"])
+            "missed": sum(1 for r in rs if r["missed_alarm"])
             if controller.endswith("observer") else None,
             "runs": len(rs),
         }
     return out
-
-
-def _peak_force(r: dict) -> float:
-    """The largest true force a run saw: mean wind plus gust peak (force profiles)."""
-    return r["wind_n"] + (r["gust_n"] or 0.0)
 
 
 def plot_alarms(counts: dict, path: Path) -> Path:
@@ -141,7 +137,7 @@ def plot_alarms(counts: dict, path: Path) -> Path:
     ax_d.set_title("alarm delay")
     x = np.arange(len(names))
     ax_c.bar(x - 0.2, [counts[c]["false_alarms"] for c in names], 0.4, label="false alarms")
-    ax_c.bar(x + 0.2, [counts[c]["missed"] or 0 for c in names], 0.4, label="missed (force above the level, no alarm; observer controllers)")
+    ax_c.bar(x + 0.2, [counts[c]["missed"] or 0 for c in names], 0.4, label="missed (true force above the level past the hold, no alarm)")
     ax_c.set_xticks(x, names, rotation=20)
     ax_c.set_ylabel("runs")
     ax_c.legend(fontsize=8)

@@ -32,11 +32,15 @@ scenarios to centimetres, the slowest, pid, to tens of centimetres after a wind 
 or it was ever LOST_MAX_ERROR_M off, or the vehicle touched the ground without a landing."""
 LOST_WINDOW_S = 1.0
 LOST_MAX_ERROR_M = 3.0
+MISSED_SLACK_S = 1.0
+"""A missed alarm: no alarm although the true force stayed above the alarm level for
+longer than the alarm's hold time plus this (the observer's settling)."""
 SATURATION_MARGIN = 0.01
 """A command within 1 % of a limit (tilt, thrust min or max) counts as saturated."""
 
 METRIC_FIELDS = tuple(f.name for f in dataclasses.fields(RunMetrics))
-EXTRA_FIELDS = ("outcome", "lost", "false_alarm", "alarm_level_n", "thrust_chatter", "saturation_fraction", "sim_s", "wall_s", "error")
+EXTRA_FIELDS = ("outcome", "lost", "false_alarm", "missed_alarm", "alarm_level_n", "peak_force_true_n", "thrust_chatter",
+                "saturation_fraction", "sim_s", "wall_s", "error")
 OUTCOMES = ("tracking", "alarm", "alarm-landed", "lost", "error")
 """tracking: no alarm, control kept; alarm: the alarm fired, control kept (the scenario
 does not land); alarm-landed: the alarm fired and the vehicle landed; lost; error: the run raised."""
@@ -122,6 +126,10 @@ def _outcome(run, metrics: RunMetrics, config) -> dict:
         outcome = "alarm-landed" if metrics.landed else "alarm"
     else:
         outcome = "tracking"
+    level = float(run.alarm_levels_n[1])
+    force = np.hypot(run.force_true_n[:, 0], run.force_true_n[:, 1])
+    period = float(np.median(np.diff(run.time_s))) if run.time_s.size > 1 else 0.0
+    time_above = float(np.count_nonzero(force > level)) * period
     thrust = run.thrust_n
     limits = config.limits
     tilt = run.tilt_rad
@@ -135,7 +143,9 @@ def _outcome(run, metrics: RunMetrics, config) -> dict:
         "outcome": outcome,
         "lost": lost,
         "false_alarm": metrics.alarm_time_s is not None and metrics.detection_delay_s is None,
-        "alarm_level_n": float(run.alarm_levels_n[1]),
+        "missed_alarm": metrics.alarm_time_s is None and time_above > config.alarm.alarm_hold_s + MISSED_SLACK_S,
+        "alarm_level_n": level,
+        "peak_force_true_n": float(force.max()) if force.size else 0.0,
         "thrust_chatter": chatter,
         "saturation_fraction": float(np.mean(sat)),
         "sim_s": float(run.time_s[-1]),
