@@ -106,6 +106,7 @@ class FakeVehicle:
         self.refuse_modes: set = set()
         self.slow_modes: set = set()
         self.pending_tx: list = []
+        self.submitted: list = []      # transactions never answered (see submit)
         self.arm_refusals = 0           # how many arm attempts fail first
         self.autopilot_disarms_on_touchdown = True
         self.touchdown_at: float | None = None
@@ -120,6 +121,12 @@ class FakeVehicle:
 
     def now(self) -> float:
         return self.t
+
+    def submit(self, tx):
+        """A transaction this stand-in never answers (e.g. reading a parameter the
+        autopilot does not have: ArduPilot stays silent)."""
+        self.submitted.append(tx)
+        return tx
 
     def set_mode(self, custom_mode: int):
         self.mode_requests.append((self.t, custom_mode, True))

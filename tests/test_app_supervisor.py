@@ -249,3 +249,34 @@ def test_position_lost_with_heartbeats_follows_the_autopilots_land(config):
     assert not vehicle.mode_requests[1:]  # the companion requested nothing
     run(sup, vehicle, 10.0, until=lambda: sup.done)
     assert sup.done and sup.outcome.ok and sup.outcome.landed_disarmed
+
+
+def test_watchdog_brake_during_a_link_loss_lands_and_a_pilots_brake_is_yielded_to(config):
+    """With the companion watchdog on the autopilot (STW_WD_MODE 17): BRAKE showing when the
+    link comes back is the watchdog's, and the companion lands; BRAKE selected while its
+    setpoints flow is a pilot's, and it yields (docs/arducopter.md#companion-watchdog)."""
+    sup, vehicle, transitions = make(config)
+    sup.watchdog_mode = 17
+    pilot_takes_off_in_guided(sup, vehicle)
+    run(sup, vehicle, 3.0)
+    for _ in range(int(1.0 / DT)):  # no telemetry for 1 s: the watchdog brakes meanwhile
+        vehicle.plant.step(vehicle.mode, vehicle.armed)
+        vehicle.t += DT
+        sup.step(None)
+    assert sup.state is FlightState.LINK_LOST
+    vehicle.mode = 17
+    run(sup, vehicle, 1.0, every_heartbeat=1)
+    assert sup.state is FlightState.LANDING, sup.outcome.transitions[-3:]
+    assert any(new == "LANDING" and "watchdog switched to BRAKE" in why for _, _, new, why in sup.outcome.transitions)
+    assert [m for _, m, _ in vehicle.mode_requests][-1:] == [9]
+
+    sup, vehicle, transitions = make(config)
+    sup.watchdog_mode = 17
+    pilot_takes_off_in_guided(sup, vehicle)
+    run(sup, vehicle, 3.0)
+    vehicle.mode = 17  # the pilot selects BRAKE
+    vehicle.heartbeat()
+    sup.step(None)
+    assert sup.state is FlightState.YIELDED
+    run(sup, vehicle, 2.0)
+    assert not [m for t, m, _ in vehicle.mode_requests if m == 9]
