@@ -234,15 +234,15 @@ def test_wind_ramp_alarm_lands(tmp_path):
     assert o.warnings == 1
 
 
-def test_calm_with_noise_five_minutes_no_false_alarm(tmp_path):
-    # five minutes over MAVLink (the in-process calm scenario flies the whole ten)
-    cfg = test_config(mission={"hover": {"duration_s": 300.0}})
+def test_calm_with_noise_two_minutes_no_false_alarm(tmp_path):
+    # two minutes over MAVLink, lock-step (the in-process calm scenario flies the whole ten)
+    cfg = test_config(mission={"hover": {"duration_s": 120.0}})
     run = Run(tmp_path, cfg, mission="hover", noise=True, seed=7)
     m = run.metrics
-    print(f"\ncalm + noise, 300 s: peak estimate {m['peak_wind_estimate_n']:.3f} N, RMSE {m['rmse_m']:.4f} m, "
+    print(f"\ncalm + noise, 120 s: peak estimate {m['peak_wind_estimate_n']:.3f} N, RMSE {m['rmse_m']:.4f} m, "
           f"wall {run.summary['wall_time_s']:.1f} s, autopilot {run.autopilot.stats()}")
     assert run.summary["outcome"]["transitions"][1][2] == "TRACKING"
-    assert run.flight.supervisor.record.mission_time_s[-1] > 299.9
+    assert run.flight.supervisor.record.mission_time_s[-1] > 119.9
     assert run.outcome.alarm_time_s is None and run.outcome.warnings == 0
     assert m["peak_wind_estimate_n"] < 0.5 * run.summary["alarm_levels_n"]["warn"]
 

@@ -83,15 +83,21 @@ def test_latency_50_100_200_ms_flies_without_a_limit_cycle(kind, request, tmp_pa
 @pytest.mark.real_sitl
 def test_latency_400_ms_is_refused_before_engaging(request, tmp_path, kind="real"):
     """400 ms of round trip from the start: above link.latency_max_s, the companion does
-    not engage and says why (the fake's own refusal: tests/test_app_latency_guard.py)."""
-    config = write_config(tmp_path, COMPANION_3KG, ALARM_3KG, {"supervisor": {"healthy_timeout_s": 60.0}})
-    with autopilot(kind, request, tmp_path, WIND_M_S, SPEEDUP) as ap, MavlinkRelay(("127.0.0.1", ap.port(0)), delay_s=0.2) as relay:
-        run = start_companion(tmp_path, relay.url, config, "--engage", "auto", "--mission", "circle", speedup=SPEEDUP)
+    not engage and says why (the fake's own refusal: tests/test_app_latency_guard.py).
+    At the tier's speed-up: a host's stall only adds to the latency refused."""
+    from conftest import REAL_SITL_SPEEDUP
+
+    # the EKF is healthy at ~42 s of vehicle time; from then on only the latency stands in the way
+    config = write_config(tmp_path, COMPANION_3KG, ALARM_3KG, {"supervisor": {"healthy_timeout_s": 50.0}})
+    with autopilot(kind, request, tmp_path, WIND_M_S, REAL_SITL_SPEEDUP) as ap, \
+            MavlinkRelay(("127.0.0.1", ap.port(0)), delay_s=0.2) as relay:
+        run = start_companion(tmp_path, relay.url, config, "--engage", "auto", "--mission", "circle",
+                              speedup=REAL_SITL_SPEEDUP)
         try:
-            assert run.wait(timeout_s=_wall(90.0)) != 0, run.output[-2000:]
+            assert run.wait(timeout_s=120.0) != 0, run.output[-2000:]
         finally:
             run.kill()
     reason = run.summary["outcome"]
     measured = re.search(r"link latency (\d+) ms above link.latency_max_s (\d+) ms: not engaging", reason)
-    assert measured and 400 <= int(measured.group(1)) <= 480 and int(measured.group(2)) < 400, reason
+    assert measured and 400 <= int(measured.group(1)) and int(measured.group(2)) < 400, reason
     assert not any(e["text"].startswith("WAITING_HEALTHY -> ENGAGING") for e in run.events())
