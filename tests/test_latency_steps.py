@@ -28,7 +28,7 @@ LATENCY_STEPS_S = (0.05, 0.10, 0.20)
 STEP_S = 30.0
 STEADY_FROM_S = 10.0
 """Into each step: the median of the probes and the transient have settled by then."""
-SPEEDUP = 3.0
+SPEEDUP = 4.0
 """A stall of a busy host counts ``speed-up`` times in vehicle time, in the relay as in
 the companion: these tests measure the laws' latency, not the host's."""
 NO_DELAY_STEADY_M = 0.015

@@ -11,7 +11,6 @@ figures computed the same way from both records.
 from __future__ import annotations
 
 import math
-import os
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -262,6 +261,9 @@ from sitl_client import FAST_BOOT  # noqa: E402
 from sitl.config import load_sitl_config  # noqa: E402
 
 FAKE_SPEEDUP = 10.0
+REAL_SPEEDUP = 8.0
+"""A ground station's scripted flight, no companion in the loop: the real firmware keeps
+its own pace at 8x (as the autopilot comparison flies it)."""
 SITL_3KG = Path(__file__).resolve().parent.parent / "config" / "vehicles" / "sitl-plus-3kg.yaml"
 HOVER_GUESS = {"fake": 0.37, "real": 0.37}
 """Thrust-as-throttle hover guess of the attitude phase: SITL's 3 kg frame hovers at ~0.366."""
@@ -279,7 +281,7 @@ def record(request, tmp_path_factory):
     request.getfixturevalue("real_sitl_netns")
     binary = request.getfixturevalue("arducopter_binary")
     sitl = ArduCopterSitl(binary, tmp_path_factory.mktemp("parity"), {"GUID_OPTIONS": 8, "SIM_WIND_DIR": 270, "SIM_WIND_T": 1},
-                          speedup=float(os.environ.get("STWIND_SITL_SPEEDUP", "5"))).start()
+                          speedup=REAL_SPEEDUP).start()
     try:
         return fly(Client(sitl.url(0)), HOVER_GUESS["real"])
     finally:

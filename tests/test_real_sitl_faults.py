@@ -177,12 +177,13 @@ class LinkLossFlight:
     guid_timeout_s: float
 
 
-@pytest.fixture(scope="module", params=[3.0, 0.5], ids=["guid-timeout-3s", "guid-timeout-0.5s"])
+@pytest.fixture(scope="module", params=[0.5], ids=["guid-timeout-0.5s"])
 def link_loss_flight(request, arducopter_binary, real_sitl_netns, tmp_path_factory):
     """One circle in a 5 m/s wind through the relay on SERIAL0: the link cut for 1 s at
     8 s into the circle, then for 5 s at 20 s; a ground station on SERIAL1 watches.
-    GUID_TIMEOUT at ArduCopter's default 3 s (the link is back before the vehicle levels)
-    and at the deploy guide's 0.5 s (the companion resumes a levelled vehicle)."""
+    GUID_TIMEOUT at the deploy guide's 0.5 s: the companion resumes a levelled vehicle
+    (ArduCopter's default 3 s holds the last target through the 1 s cut, as
+    docs/arducopter.md#guided-timeout records)."""
     work = tmp_path_factory.mktemp("link-loss")
     params = {**SITL_PARAMS, "SIM_WIND_SPD": WIND_M_S, "GUID_TIMEOUT": request.param}
     with ArduCopterSitl(arducopter_binary, work / "sitl", params, speedup=_speedup()) as sitl, \

@@ -25,7 +25,7 @@ from test_real_sitl_faults import ALARM_3KG, EARTH_RADIUS_M, MODE_GUIDED, MODE_L
     assert_setpoints_within_limits
 
 mavlink = mavutil.mavlink
-SPEEDUP = 3.0
+SPEEDUP = 4.0
 """As the latency tests: a stall of a busy host must not look like the cut."""
 MODE_BRAKE = 17
 CUT_S = 5.0
@@ -49,8 +49,8 @@ def test_watchdog_brakes_a_5s_link_cut_and_the_companion_lands(kind, request, tm
         try:
             watch = Watch(ground_station(ap, serial=1), run)
             watch.stream(mavlink.MAVLINK_MSG_ID_GLOBAL_POSITION_INT, 10.0)
-            assert watch.gcs.param("STW_WD_TMO") == pytest.approx(WATCHDOG_TMO_S)
             watch.until(lambda t, m: m.get_type() == "GLOBAL_POSITION_INT" and m.relative_alt > 1900)
+            assert watch.gcs.param("STW_WD_TMO") == pytest.approx(WATCHDOG_TMO_S)  # the script is running
             cut = relay.pause(CUT_S, start_s=watch.t + 15.0)
             watch.until(lambda t, m: cut.done.is_set() and t >= cut.ended_s + 3.0)
             assert run.wait(timeout_s=120.0) == 0, run.output[-2000:]
