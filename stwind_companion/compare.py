@@ -472,8 +472,11 @@ FIGURES = (
     # key, label, table scale, absolute tolerance (where the relative band means nothing:
     # figures that are ~0 on both in calm air)
     ("rmse_steady_m", "steady RMSE cm", 100.0, 0.0),
-    ("mse_x_m2", "MSE x cm^2", 1e4, 0.0),
-    ("mse_y_m2", "MSE y cm^2", 1e4, 0.0),
+    # MSE over the whole circle is ~1-2 cm^2 and carries the engagement join, which moves
+    # it by ~0.3 cm^2 from flight to flight on the real firmware (MSE x at 5 m/s: 1.7-2.0
+    # cm^2 over this project's flights): 0.8 cm^2 either way; the steady RMSE keeps 30 %
+    ("mse_x_m2", "MSE x cm^2", 1e4, 0.00008),
+    ("mse_y_m2", "MSE y cm^2", 1e4, 0.00008),
     ("force_ratio", "force est / m g tan", 1.0, 0.0),
     ("wind_estimate_n", "force estimate N", 1.0, 0.3),
     ("mean_tilt_deg", "mean tilt deg", 1.0, 0.5),

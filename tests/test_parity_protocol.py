@@ -125,6 +125,7 @@ class Vehicle:
     def collect(self, span_s: float, *observed: Client) -> list[list]:
         """Every message on each of ``observed`` while the vehicle clock advances ``span_s``."""
         for client in observed:
+            client.heartbeat()  # a ground station's 1 Hz presence, as a real one keeps it up
             while (msg := client.conn.recv_match(blocking=False)) is not None:  # what came before
                 if msg.get_type() == "STATUSTEXT":
                     client.texts.append(msg.text)  # a text drained here must not be missed later
@@ -251,6 +252,7 @@ def test_parameters_by_name(vehicle):
 
 def test_parameter_set_is_echoed_on_every_active_link(vehicle):
     gcs, other = vehicle.links[1], vehicle.links[2]
+    other.heartbeat()  # a ground station's 1 Hz presence, as a real one keeps it up
     for name, value, restore in (("SIM_WIND_T", 1.0, 0.0), ("SIM_GPS1_GLTCH_X", 0.0, 0.0), ("SIM_WIND_SPD", 0.5, 0.0)):
         gcs.mav.param_set_send(1, 1, name.encode(), value, mavlink.MAV_PARAM_TYPE_REAL32)
         for client in (gcs, other):
