@@ -18,7 +18,8 @@ a user runs it, in its own process, and every figure is computed from its flight
   from the alarm to touchdown.
 
 Each figure of the fake must land within ``BAND`` of the real firmware's (an absolute
-tolerance only for figures that are about zero on both in calm air).
+tolerance only for figures that are about zero on both in calm air, and for the MSE,
+whose engagement join varies from flight to flight).
 
 The fake is ``stwind-sitl`` with a vehicle preset (default: ArduPilot SITL's 3 kg "+"
 frame, ``config/vehicles/sitl-plus-3kg.yaml``) and its measured state-estimate model
