@@ -63,16 +63,22 @@ class Origins:
         return ConfigError(f"{self.where(path)}: {message}")
 
 
-def read_yaml(path: Path) -> dict[str, Any]:
-    """A YAML file's top-level mapping ({} for an empty file)."""
+def load_yaml(path: Path, what: str, error: type[Exception] = ConfigError) -> Any:
+    """The YAML content of ``path``; an unreadable file or invalid YAML raises ``error``
+    naming the file and ``what`` it is ("config file", "mission file", ...)."""
     try:
         text = Path(path).read_text(encoding="utf-8")
     except OSError as exc:
-        raise ConfigError(f"{path}: cannot read config file: {exc.strerror or exc}") from None
+        raise error(f"{path}: cannot read {what}: {exc.strerror or exc}") from None
     try:
-        data = yaml.safe_load(text)
+        return yaml.safe_load(text)
     except yaml.YAMLError as exc:
-        raise ConfigError(f"{path}: not valid YAML: {exc}") from None
+        raise error(f"{path}: not valid YAML: {exc}") from None
+
+
+def read_yaml(path: Path) -> dict[str, Any]:
+    """A YAML file's top-level mapping ({} for an empty file)."""
+    data = load_yaml(path, "config file")
     if data is None:
         return {}
     if not isinstance(data, dict):

@@ -26,11 +26,11 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import yaml
 
 from stwind_companion import trajectory
 from stwind_companion.config import ConfigError
 from stwind_companion.control.types import Vec3
+from stwind_companion.typedconfig import load_yaml
 
 BUILTIN = ("hover", "line", "circle", "figure8")
 
@@ -89,12 +89,7 @@ def _point(where: str, key: str, value: Any) -> Vec3:
 
 def _from_file(config, path: Path) -> Mission:
     where = str(path)
-    try:
-        data = yaml.safe_load(path.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise MissionError(f"{where}: cannot read mission file: {exc.strerror or exc}") from None
-    except yaml.YAMLError as exc:
-        raise MissionError(f"{where}: not valid YAML: {exc}") from None
+    data = load_yaml(path, "mission file", MissionError)
     if not isinstance(data, dict) or "type" not in data:
         raise MissionError(f"{where}: a mission file is a mapping with a 'type' ({', '.join(BUILTIN + ('waypoints',))})")
     kind = data.pop("type")

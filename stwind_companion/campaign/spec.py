@@ -32,6 +32,7 @@ import numpy as np
 import yaml
 
 from stwind_companion.config import CONTROLLER_NAMES, ConfigError, load_config
+from stwind_companion.typedconfig import load_yaml
 
 
 class CampaignError(ConfigError):
@@ -310,12 +311,7 @@ def load_campaign(path: str | Path, data: dict | None = None) -> Campaign:
 
     path = Path(path)
     if data is None:
-        try:
-            data = yaml.safe_load(path.read_text(encoding="utf-8"))
-        except OSError as exc:
-            raise CampaignError(f"{path}: cannot read campaign file: {exc.strerror or exc}") from None
-        except yaml.YAMLError as exc:
-            raise CampaignError(f"{path}: not valid YAML: {exc}") from None
+        data = load_yaml(path, "campaign file", CampaignError)
     p = str(path)
     if not isinstance(data, dict):
         raise CampaignError(f"{p}: top level must be a mapping (keys: {', '.join(TOP_KEYS)})")
