@@ -91,6 +91,15 @@ def check(tmp_path, companion: dict, url: str):
                      heartbeat_timeout_s=3.0, rate_window_s=1.0)
 
 
+def check_fake(tmp_path, autopilot: dict, companion: dict | None = None):
+    """``check`` against a fake booted with ``autopilot`` (see :func:`fake`), then stopped."""
+    fa = fake(autopilot)
+    try:
+        return check(tmp_path, companion or {}, f"udpout:127.0.0.1:{fa.port}")
+    finally:
+        fa.stop()
+
+
 def key_file(tmp_path, mode: int, key_hex: str = KEY_HEX) -> str:
     path = tmp_path / "signing.key"
     path.write_text(key_hex + "\n")
@@ -131,11 +140,7 @@ CASES = {
 def test_check_says_what_drift_guid_timeout_allows(tmp_path, timeout_s, drift_m, recommends):
     """The vehicle flies the last target GUID_TIMEOUT (at least 0.1 s): at the 40 deg tilt
     limit that is 1/2 g tan(40 deg) t^2 off the path; above 1 s check recommends 0.5 s."""
-    fa = fake({"guid_timeout_s": timeout_s})
-    try:
-        report = check(tmp_path, {}, f"udpout:127.0.0.1:{fa.port}")
-    finally:
-        fa.stop()
+    report = check_fake(tmp_path, {"guid_timeout_s": timeout_s})
     item = report.item("GUID_TIMEOUT")
     assert item.status == PASS
     assert f"drift while held: up to {drift_m:.1f} m at the 40 deg tilt limit" in item.detail, item.detail
@@ -146,11 +151,7 @@ def test_check_says_what_drift_guid_timeout_allows(tmp_path, timeout_s, drift_m,
 def test_check_reports_the_companion_watchdog(tmp_path, installed):
     """With the watchdog script the autopilot answers STW_WD_TMO / STW_WD_MODE: PASS with its
     mode and timeout; without, INFO (stock ArduCopter flies the companion) with the fix."""
-    fa = fake({"companion_watchdog": installed})
-    try:
-        report = check(tmp_path, {}, f"udpout:127.0.0.1:{fa.port}")
-    finally:
-        fa.stop()
+    report = check_fake(tmp_path, {"companion_watchdog": installed})
     item = report.item("companion watchdog")
     if installed:
         assert item.status == PASS and item.detail.startswith("installed: mode 17 (17 = BRAKE) 0.3 s"), item.detail
@@ -162,11 +163,7 @@ def test_check_reports_the_companion_watchdog(tmp_path, installed):
 @pytest.mark.parametrize("case", list(CASES))
 def test_check_fails_with_the_right_message(tmp_path, case):
     autopilot, companion, expected = CASES[case]
-    fa = fake(autopilot)
-    try:
-        report = check(tmp_path, companion(tmp_path) if callable(companion) else companion, f"udpout:127.0.0.1:{fa.port}")
-    finally:
-        fa.stop()
+    report = check_fake(tmp_path, autopilot, companion(tmp_path) if callable(companion) else companion)
     assert not report.ok
     assert {i.name for i in report.failures} == set(expected), report.text()
     for name, (detail, fix) in expected.items():
@@ -186,11 +183,7 @@ def test_check_fails_without_heartbeat_and_says_how_to_fix_it(tmp_path, capsys):
 
 
 def test_check_passes_on_a_signed_link_and_reports_host_problems_without_a_vehicle(tmp_path):
-    fa = fake({"signing_key_hex": KEY_HEX})
-    try:
-        report = check(tmp_path, {"mavlink": {"signing_key_file": key_file(tmp_path, 0o600)}}, f"udpout:127.0.0.1:{fa.port}")
-    finally:
-        fa.stop()
+    report = check_fake(tmp_path, {"signing_key_hex": KEY_HEX}, {"mavlink": {"signing_key_file": key_file(tmp_path, 0o600)}})
     assert report.ok, report.text()
     assert report.item("signing").detail.startswith("signed with our key:")
     assert report.item("signing key").status == PASS
