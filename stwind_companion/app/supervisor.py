@@ -54,7 +54,7 @@ from stwind_companion.control.controllers import MIN_THRUST_COSINE
 from stwind_companion.control.types import Reference
 from stwind_companion.trajectory import Join
 from stwind_companion.frames import GRAVITY_M_S2, euler_from_quaternion, tilt_angle
-from stwind_companion.mavlink.commands import ParamRead, TxStatus
+from stwind_companion.mavlink.commands import OptionalParamRead, TxStatus
 from stwind_companion.mavlink.setpoint import SetpointEncoder, SetpointError
 from stwind_companion.mavlink.telemetry import MODE_GUIDED, MODE_LAND
 from stwind_companion.mavlink.vehicle import land_capacity_n
@@ -140,7 +140,8 @@ class Supervisor:
         """The mode the autopilot's companion watchdog switches to when our setpoints stop
         (STW_WD_MODE, docs/arducopter.md#companion-watchdog); None without the script."""
         self._link_back_at: float | None = None
-        self._watchdog_read = None  # ParamRead of STW_WD_MODE once the vehicle is healthy
+        self._watchdog_read = None  # OptionalParamRead of STW_WD_MODE, while it is out
+        self._watchdog_asked = False
         self.vehicle = vehicle
         self.decoder = vehicle.decoder
         self.ctl = controller
@@ -336,13 +337,12 @@ class Supervisor:
             else:
                 self._yield(status)
 
-    def _poll_watchdog_read(self) -> None:
-        """STW_WD_MODE, read (asynchronously: no script, no reply, no cost) once the vehicle
-        is healthy if connect found none: the script's parameters appear a few seconds
-        after the autopilot boots, and SITL's clock starts with our connection."""
-        tx = self._watchdog_read
-        if tx is not None and tx.value is not None:
-            self._watchdog_read = None
+    def _watchdog_answered(self) -> None:
+        """The read of STW_WD_MODE asked for once the vehicle is healthy (if connect found
+        none: the script's parameters appear seconds after the autopilot boots, and SITL's
+        clock starts with our connection) is over; no answer means no script."""
+        tx, self._watchdog_read = self._watchdog_read, None
+        if tx.value is not None:
             self.watchdog_mode = int(tx.value)
             self._announce_watchdog()
 
@@ -414,8 +414,8 @@ class Supervisor:
                 return
         if self.compensate_latency and self.decoder.latency.median_s is not None:
             self.ctl.latency_s = self.decoder.latency.median_s
-        if self._watchdog_read is not None:
-            self._poll_watchdog_read()
+        if self._watchdog_read is not None and not self._watchdog_read.pending:
+            self._watchdog_answered()
         if self.state in FLYING_STATES:
             self._alarm(state.time_s, force)
         if self.state is FlightState.TRACKING and self._latency_too_high(state.time_s):
@@ -556,8 +556,9 @@ class Supervisor:
     def _waiting(self, sample) -> None:
         healthy, why = self._healthy()
         status = self.decoder.status
-        if healthy and self._watchdog_read is None and self.watchdog_mode is None:
-            self._watchdog_read = self.vehicle.submit(ParamRead("STW_WD_MODE", self.config.mavlink.param_timeout_s, 0))
+        if healthy and not self._watchdog_asked and self.watchdog_mode is None:
+            self._watchdog_asked = True
+            self._watchdog_read = self.vehicle.submit(OptionalParamRead("STW_WD_MODE", self.config.mavlink.param_timeout_s))
         if self.policy == "auto":
             if status is not None and status.armed:
                 self._finish(False, "vehicle already armed: auto engage starts from a disarmed vehicle on the ground",

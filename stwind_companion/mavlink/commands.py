@@ -56,6 +56,9 @@ class CommandFailed(RuntimeError):
 class Transaction:
     """Base: send, wait for confirmation, re-send on timeout, fail clearly."""
 
+    failure_log_level = logging.WARNING
+    """How loudly a failure is logged: a failure is news, unless the subclass expects it."""
+
     def __init__(self, description: str, timeout_s: float, retries: int):
         self.description = description
         self.timeout_s = timeout_s
@@ -124,7 +127,7 @@ class Transaction:
         texts = [t for t in self._texts if t]
         self.error = f"{self.description}: {reason}" + (f" (autopilot said: {'; '.join(texts[-3:])})" if texts else "")
         self.status = TxStatus.FAILED
-        log.warning("%s", self.error)
+        log.log(self.failure_log_level, "%s", self.error)
 
 
 class CommandLong(Transaction):
@@ -266,6 +269,17 @@ class ParamRead(Transaction):
 
     def _timeout_reason(self) -> str:
         return f"no PARAM_VALUE after {self.attempts} tries (unknown on this firmware?)"
+
+
+class OptionalParamRead(ParamRead):
+    """One try at a parameter only an optional add-on has (e.g. the companion watchdog
+    script's STW_WD_MODE): ArduPilot does not answer an unknown name, so no answer is the
+    ordinary outcome, logged quietly."""
+
+    failure_log_level = logging.DEBUG
+
+    def __init__(self, name: str, timeout_s: float):
+        super().__init__(name, timeout_s, 0)
 
 
 class ParamSet(ParamRead):

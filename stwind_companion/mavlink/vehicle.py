@@ -209,11 +209,10 @@ class VehicleLink:
             return None
 
     def probe_param(self, name: str) -> float | None:
-        """One read, no retries: for a parameter that only exists when something optional is
-        installed (ArduPilot does not answer an unknown name), so its absence costs one
-        timeout and not the retries."""
+        """A parameter only something optional has (``commands.OptionalParamRead``): its
+        absence costs one timeout, no retries and no warning."""
         try:
-            return self.execute(commands.ParamRead(name, self.param_timeout_s, 0)).value
+            return self.execute(commands.OptionalParamRead(name, self.param_timeout_s)).value
         except CommandFailed:
             return None
 
