@@ -131,9 +131,18 @@ class ArduCopterSitl:
     killed by its PID on :meth:`stop` (also on ``__exit__`` and on garbage collection).
     """
 
-    def __init__(self, binary: Path, workdir: Path, params: dict[str, float] | None = None, *,
-                 speedup: float = 5.0, model: str = "+", instance: int = 0, defaults: Path | None = None,
-                 scripts: tuple[Path, ...] = ()):
+    def __init__(
+        self,
+        binary: Path,
+        workdir: Path,
+        params: dict[str, float] | None = None,
+        *,
+        speedup: float = 5.0,
+        model: str = "+",
+        instance: int = 0,
+        defaults: Path | None = None,
+        scripts: tuple[Path, ...] = (),
+    ):
         self.binary = Path(binary)
         self.scripts = tuple(Path(p) for p in scripts)
         """Lua scripts for ``scripts/`` beside the firmware (they run with SCR_ENABLE 1)."""
@@ -173,12 +182,27 @@ class ArduCopterSitl:
                 shutil.copy(script, self.workdir / "scripts" / script.name)
         extra = write_params(self.workdir / "test.parm", self.params)
         defaults = f"{self.defaults},{extra}"
-        cmd = [str(self.binary), "-w", "--model", self.model, "--speedup", f"{self.speedup:g}",
-               "--defaults", defaults, f"-I{self.instance}"]
+        cmd = [
+            str(self.binary),
+            "-w",
+            "--model",
+            self.model,
+            "--speedup",
+            f"{self.speedup:g}",
+            "--defaults",
+            defaults,
+            f"-I{self.instance}",
+        ]
         self._output = open(self.workdir / "sitl.out", "wb")
         log.info("starting %s in %s", " ".join(cmd), self.workdir)
-        self.process = subprocess.Popen(cmd, cwd=self.workdir, stdout=self._output, stderr=subprocess.STDOUT,
-                                        stdin=subprocess.DEVNULL, start_new_session=True)
+        self.process = subprocess.Popen(
+            cmd,
+            cwd=self.workdir,
+            stdout=self._output,
+            stderr=subprocess.STDOUT,
+            stdin=subprocess.DEVNULL,
+            start_new_session=True,
+        )
         deadline = time.monotonic() + timeout_s
         while time.monotonic() < deadline:
             if self.process.poll() is not None:

@@ -53,18 +53,55 @@ def _positive(text: str) -> float:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="stwind-sitl", description="Fake ArduCopter autopilot over MAVLink 2 with quadrotor physics.")
-    p.add_argument("--connect", action="append", required=True, metavar="URL",
-                   help="pymavlink link: udpout:HOST:PORT, udpin:HOST:PORT, tcpin:HOST:PORT (repeatable)")
-    p.add_argument("--config", metavar="FILE", help="simulator config over sitl/defaults.yaml (e.g. a preset of config/vehicles/)")
-    p.add_argument("--speedup", type=_positive, default=None, help="sim time per wall time (default 1; with --lockstep: unlimited)")
-    p.add_argument("--lockstep", action="store_true", help="advance one control period per companion setpoint (or timeout)")
-    p.add_argument("--wind-force", type=_non_negative, default=0.0, metavar="N", help="wind as a force, N (SIM_WIND_FORCE)")
-    p.add_argument("--wind-dir-deg", type=float, default=90.0, metavar="D", help="direction the force pushes toward, deg true (default 90: east)")
-    p.add_argument("--wind-speed", type=_non_negative, default=0.0, metavar="M_S", help="air-velocity wind, m/s (SIM_WIND_SPD)")
-    p.add_argument("--wind-from-deg", type=float, default=270.0, metavar="D", help="where the air wind comes FROM, deg (SIM_WIND_DIR)")
-    p.add_argument("--turbulence", type=_non_negative, default=0.0, metavar="M_S", help="Dryden turbulence W20, m/s (SIM_WIND_TURB)")
-    p.add_argument("--noise", action=argparse.BooleanOptionalAction, default=False, help="state-estimate noise (default off)")
+    p = argparse.ArgumentParser(
+        prog="stwind-sitl", description="Fake ArduCopter autopilot over MAVLink 2 with quadrotor physics."
+    )
+    p.add_argument(
+        "--connect",
+        action="append",
+        required=True,
+        metavar="URL",
+        help="pymavlink link: udpout:HOST:PORT, udpin:HOST:PORT, tcpin:HOST:PORT (repeatable)",
+    )
+    p.add_argument(
+        "--config", metavar="FILE", help="simulator config over sitl/defaults.yaml (e.g. a preset of config/vehicles/)"
+    )
+    p.add_argument(
+        "--speedup", type=_positive, default=None, help="sim time per wall time (default 1; with --lockstep: unlimited)"
+    )
+    p.add_argument(
+        "--lockstep", action="store_true", help="advance one control period per companion setpoint (or timeout)"
+    )
+    p.add_argument(
+        "--wind-force", type=_non_negative, default=0.0, metavar="N", help="wind as a force, N (SIM_WIND_FORCE)"
+    )
+    p.add_argument(
+        "--wind-dir-deg",
+        type=float,
+        default=90.0,
+        metavar="D",
+        help="direction the force pushes toward, deg true (default 90: east)",
+    )
+    p.add_argument(
+        "--wind-speed", type=_non_negative, default=0.0, metavar="M_S", help="air-velocity wind, m/s (SIM_WIND_SPD)"
+    )
+    p.add_argument(
+        "--wind-from-deg",
+        type=float,
+        default=270.0,
+        metavar="D",
+        help="where the air wind comes FROM, deg (SIM_WIND_DIR)",
+    )
+    p.add_argument(
+        "--turbulence",
+        type=_non_negative,
+        default=0.0,
+        metavar="M_S",
+        help="Dryden turbulence W20, m/s (SIM_WIND_TURB)",
+    )
+    p.add_argument(
+        "--noise", action=argparse.BooleanOptionalAction, default=False, help="state-estimate noise (default off)"
+    )
     p.add_argument("--seed", type=int, default=None, help="seed for noise and turbulence (default sim.seed)")
     p.add_argument("--home", type=_home, default=None, metavar="LAT,LON,ALT", help="EKF origin / home (alt m AMSL)")
     p.add_argument("--airborne", action="store_true", help="start hovering at 2 m in GUIDED, armed, EKF healthy")
@@ -80,11 +117,27 @@ def run(args: argparse.Namespace, stop: threading.Event) -> int:
 
     config = load_sitl_config(args.config)
     seed = config.sim.seed if args.seed is None else args.seed
-    wind = ParameterWind(config, args.wind_speed, args.wind_from_deg % 360.0, args.turbulence, args.wind_force, args.wind_dir_deg % 360.0, seed)
+    wind = ParameterWind(
+        config,
+        args.wind_speed,
+        args.wind_from_deg % 360.0,
+        args.turbulence,
+        args.wind_force,
+        args.wind_dir_deg % 360.0,
+        seed,
+    )
     key = parse_signing_key(args.signing_key) if args.signing_key is not None else None
     fa = FakeAutopilot(
-        config, args.connect, speedup=args.speedup, lockstep=args.lockstep, wind=wind, noise=args.noise, seed=seed,
-        home=args.home, airborne=args.airborne, signing_key=key,
+        config,
+        args.connect,
+        speedup=args.speedup,
+        lockstep=args.lockstep,
+        wind=wind,
+        noise=args.noise,
+        seed=seed,
+        home=args.home,
+        airborne=args.airborne,
+        signing_key=key,
     )
     fa.start()
     for link in fa.links:
@@ -99,13 +152,24 @@ def run(args: argparse.Namespace, stop: threading.Event) -> int:
         print(f"stwind-sitl: error: {fa.error}", file=sys.stderr)
         return 1
     s = fa.stats()
-    logger.info("stopped at sim %.1f s after %.1f s wall (%d sent, %d received, %d bad)", s["sim_time_s"], s["wall_time_s"], s["sent"], s["received"], s["bad_data"])
+    logger.info(
+        "stopped at sim %.1f s after %.1f s wall (%d sent, %d received, %d bad)",
+        s["sim_time_s"],
+        s["wall_time_s"],
+        s["sent"],
+        s["received"],
+        s["bad_data"],
+    )
     return 0
 
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
-    logging.basicConfig(level=logging.DEBUG if args.verbose else logging.INFO, format="%(asctime)s %(levelname)-7s %(name)s: %(message)s", datefmt="%H:%M:%S")
+    logging.basicConfig(
+        level=logging.DEBUG if args.verbose else logging.INFO,
+        format="%(asctime)s %(levelname)-7s %(name)s: %(message)s",
+        datefmt="%H:%M:%S",
+    )
     stop = threading.Event()
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda *_: stop.set())

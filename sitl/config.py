@@ -10,9 +10,10 @@ the same generic loader (:mod:`stwind_companion.typedconfig`, docs/architecture.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Literal, Sequence
+from typing import Literal
 
 from stwind_companion import frames
 from stwind_companion.typedconfig import ConfigError, load_layers, num
@@ -246,7 +247,9 @@ class SitlConfig:
     source_files: tuple[str, ...] = ()
 
 
-def load_sitl_config(path: str | Path | Sequence[str | Path] | None = None, overrides: dict | None = None) -> SitlConfig:
+def load_sitl_config(
+    path: str | Path | Sequence[str | Path] | None = None, overrides: dict | None = None
+) -> SitlConfig:
     """``sitl/defaults.yaml``, then the file(s) ``path`` and ``overrides`` on top; checked.
 
     Raises :class:`~stwind_companion.typedconfig.ConfigError` naming the file and the key.
@@ -256,10 +259,14 @@ def load_sitl_config(path: str | Path | Sequence[str | Path] | None = None, over
     if v.min_rotor_speed_rad_s >= v.max_rotor_speed_rad_s:
         raise origins.error("vehicle.min_rotor_speed_rad_s", "must be below vehicle.max_rotor_speed_rad_s")
     if v.max_thrust_n <= v.weight_n:
-        raise origins.error("vehicle.max_rotor_speed_rad_s", f"max thrust 4 Kf w_max^2 = {v.max_thrust_n:.1f} N "
-                            f"does not lift the weight {v.weight_n:.1f} N")
+        raise origins.error(
+            "vehicle.max_rotor_speed_rad_s",
+            f"max thrust 4 Kf w_max^2 = {v.max_thrust_n:.1f} N does not lift the weight {v.weight_n:.1f} N",
+        )
     if sim.telemetry_rate_hz > sim.physics_rate_hz:
-        raise origins.error("sim.telemetry_rate_hz", "must not exceed sim.physics_rate_hz (estimates are made on physics steps)")
+        raise origins.error(
+            "sim.telemetry_rate_hz", "must not exceed sim.physics_rate_hz (estimates are made on physics steps)"
+        )
     steps = sim.physics_rate_hz / ap.loop_rate_hz
     if abs(steps - round(steps)) > 1e-9 or round(steps) < 1:
         raise origins.error("autopilot.loop_rate_hz", f"must divide sim.physics_rate_hz ({sim.physics_rate_hz:g} Hz)")

@@ -51,7 +51,7 @@ class WindAlarm:
         self.reset()
 
     @classmethod
-    def from_config(cls, config, autopilot_angle_max_rad: float | None) -> "WindAlarm":
+    def from_config(cls, config, autopilot_angle_max_rad: float | None) -> WindAlarm:
         """Levels for ``config.vehicle`` under an autopilot whose LAND leans up to
         ``autopilot_angle_max_rad`` (ANGLE_MAX as read on connect; None: not read)."""
         a = config.alarm

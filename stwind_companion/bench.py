@@ -32,13 +32,24 @@ def register(sub) -> None:
     p.add_argument("--config", default=None)
     p.add_argument("--samples", type=int, default=20000, help="update() calls per controller")
     p.add_argument("--latency-samples", type=int, default=2000, help="setpoints timed for the loop latency")
-    p.add_argument("--logs", nargs="*", default=None, help="flight logs for the replay speed (default: shared SITL logs)")
+    p.add_argument(
+        "--logs", nargs="*", default=None, help="flight logs for the replay speed (default: shared SITL logs)"
+    )
     p.add_argument("--json", action="store_true")
-    p.add_argument("--compare-autopilots", action="store_true",
-                   help="fly the circle on the fake and the real ArduCopter SITL and compare (stwind_companion.compare)")
-    p.add_argument("--arducopter", default=None, metavar="PATH", help="the real SITL binary (default: $STWIND_ARDUCOPTER)")
-    p.add_argument("--winds", default="0,5,9.2", metavar="M_S,...", help="SIM_WIND_SPD values to compare (from 270 deg)")
-    p.add_argument("--preset", default=None, metavar="FILE", help="the fake's vehicle preset (default: SITL's 3 kg + frame)")
+    p.add_argument(
+        "--compare-autopilots",
+        action="store_true",
+        help="fly the circle on the fake and the real ArduCopter SITL and compare (stwind_companion.compare)",
+    )
+    p.add_argument(
+        "--arducopter", default=None, metavar="PATH", help="the real SITL binary (default: $STWIND_ARDUCOPTER)"
+    )
+    p.add_argument(
+        "--winds", default="0,5,9.2", metavar="M_S,...", help="SIM_WIND_SPD values to compare (from 270 deg)"
+    )
+    p.add_argument(
+        "--preset", default=None, metavar="FILE", help="the fake's vehicle preset (default: SITL's 3 kg + frame)"
+    )
     p.add_argument("--speedup", type=float, default=5.0, help="simulation speed-up of both autopilots")
     p.add_argument("--seed", type=int, default=1, help="the fake's noise seed")
     p.set_defaults(func=main)
@@ -129,15 +140,21 @@ def main(args) -> int:
     for name, r in result["controllers"].items():
         print(f"{name:<22}{r['median_us']:>12.2f}{r['p99_us']:>12.2f}")
     s = result["simulator"]
-    print(f"simulator: {s['sim_seconds']:.0f} s simulated in {s['wall_seconds']:.2f} s wall = {s['real_time_factor']:.1f}x real time")
+    print(
+        f"simulator: {s['sim_seconds']:.0f} s simulated in {s['wall_seconds']:.2f} s wall = {s['real_time_factor']:.1f}x real time"
+    )
     if "campaign" in result:
         c = result["campaign"]
-        print(f"campaign engine: {c['runs']} runs on {c['workers']} workers, {c['sim_s_per_wall_s_per_core']:.1f} simulated s per wall s "
-              f"per core ({c['sim_s_per_wall_s_per_core_with_startup']:.1f} with cluster start-up, {c['run_sim_s_per_wall_s']:.1f} inside "
-              f"the runs) = {c['ratio']:.2f}x the single run")
+        print(
+            f"campaign engine: {c['runs']} runs on {c['workers']} workers, {c['sim_s_per_wall_s_per_core']:.1f} simulated s per wall s "
+            f"per core ({c['sim_s_per_wall_s_per_core_with_startup']:.1f} with cluster start-up, {c['run_sim_s_per_wall_s']:.1f} inside "
+            f"the runs) = {c['ratio']:.2f}x the single run"
+        )
     for kind, r in result["loop_latency"].items():
         if isinstance(r, dict) and "median_us" in r:
             print(f"loop latency {kind:<11} median {r['median_us']:8.1f} us   p99 {r['p99_us']:8.1f} us")
     for r in result.get("replay", []):
-        print(f"replay {Path(r['log']).parent.name}/{Path(r['log']).name}: {r['seconds_per_flight_minute']} s per flight minute")
+        print(
+            f"replay {Path(r['log']).parent.name}/{Path(r['log']).name}: {r['seconds_per_flight_minute']} s per flight minute"
+        )
     return 0

@@ -136,10 +136,13 @@ def tracking_figures(c: dict[str, np.ndarray], mass_kg: float) -> TrackingFigure
     zz = np.cos(roll) * np.cos(pitch)
     mean_tilt = math.atan2(math.hypot(np.mean(zx), np.mean(zy)), np.mean(zz))
     return TrackingFigures(
-        mse_x_m2=float(np.mean(ex**2)), mse_y_m2=float(np.mean(ey**2)),
-        rmse_steady_m=float(np.sqrt(np.mean(err[steady] ** 2))), max_error_m=float(err.max()),
+        mse_x_m2=float(np.mean(ex**2)),
+        mse_y_m2=float(np.mean(ey**2)),
+        rmse_steady_m=float(np.sqrt(np.mean(err[steady] ** 2))),
+        max_error_m=float(err.max()),
         mean_wind_estimate_n=math.hypot(fx, fy),
-        tilt_balance_force_n=mass_kg * frames.GRAVITY_M_S2 * math.tan(mean_tilt), mean_tilt_deg=math.degrees(mean_tilt),
+        tilt_balance_force_n=mass_kg * frames.GRAVITY_M_S2 * math.tan(mean_tilt),
+        mean_tilt_deg=math.degrees(mean_tilt),
     )
 
 
@@ -205,9 +208,12 @@ def flight_figures(flight_dir: Path, mass_kg: float) -> FlightFigures:
         i1 = min(i1, len(t) - 1)
         drift = float(math.hypot(c["x_m"][i1] - c["x_m"][i0], c["y_m"][i1] - c["y_m"][i0]))
     return FlightFigures(
-        rmse_steady_m=tr.rmse_steady_m, mse_x_m2=tr.mse_x_m2, mse_y_m2=tr.mse_y_m2,
+        rmse_steady_m=tr.rmse_steady_m,
+        mse_x_m2=tr.mse_x_m2,
+        mse_y_m2=tr.mse_y_m2,
         force_ratio=tr.force_ratio if tr.tilt_balance_force_n >= FORCE_FLOOR_N else None,
-        wind_estimate_n=tr.mean_wind_estimate_n, mean_tilt_deg=tr.mean_tilt_deg,
+        wind_estimate_n=tr.mean_wind_estimate_n,
+        mean_tilt_deg=tr.mean_tilt_deg,
         takeoff_s=None if t_takeoff is None or t_tracking is None else t_tracking - t_takeoff,
         land_s=None if t_landing is None or touchdown is None else touchdown - t_landing,
         land_drift_m=drift,
@@ -227,7 +233,7 @@ class RampFigures:
     alarm_land_drift_m: float | None
 
 
-def ramp_figures(flight_dir: Path, ramp: "WindRamp") -> RampFigures:
+def ramp_figures(flight_dir: Path, ramp: WindRamp) -> RampFigures:
     from stwind_companion.app.flightlog import read_cycles
 
     c = {k: np.asarray(v) for k, v in read_cycles(flight_dir).items()}
@@ -328,8 +334,16 @@ class WindRamp:
         return speed
 
 
-def fly_companion(workdir: Path, urls: tuple[str, str], mass_kg: float, speedup: float, timeout_s: float,
-                  mission: str = "circle", layers: tuple = (), pilot=None) -> Path:
+def fly_companion(
+    workdir: Path,
+    urls: tuple[str, str],
+    mass_kg: float,
+    speedup: float,
+    timeout_s: float,
+    mission: str = "circle",
+    layers: tuple = (),
+    pilot=None,
+) -> Path:
     """``stwind-companion run --engage auto --mission NAME`` on ``urls[0]`` while a ground
     station on ``urls[1]`` calls ``pilot(gcs, t, GLOBAL_POSITION_INT)`` (t: vehicle s);
     the companion's flight folder."""
@@ -337,9 +351,24 @@ def fly_companion(workdir: Path, urls: tuple[str, str], mass_kg: float, speedup:
 
     log_dir = workdir / "logs"
     log_dir.mkdir(parents=True, exist_ok=True)
-    cmd = [sys.executable, "-m", "stwind_companion.cli", "run", "--connect", urls[0],
-           "--config", str(_companion_config(workdir, mass_kg, *layers)), "--log-dir", str(log_dir),
-           "--time-scale", f"{speedup:g}", "--engage", "auto", "--mission", mission]
+    cmd = [
+        sys.executable,
+        "-m",
+        "stwind_companion.cli",
+        "run",
+        "--connect",
+        urls[0],
+        "--config",
+        str(_companion_config(workdir, mass_kg, *layers)),
+        "--log-dir",
+        str(log_dir),
+        "--time-scale",
+        f"{speedup:g}",
+        "--engage",
+        "auto",
+        "--mission",
+        mission,
+    ]
     out = workdir / "companion.out"
     deadline = time.monotonic() + timeout_s
     with open(out, "wb") as f:
@@ -351,7 +380,9 @@ def fly_companion(workdir: Path, urls: tuple[str, str], mass_kg: float, speedup:
             while proc.poll() is None and time.monotonic() < deadline:
                 msg = gcs.recv_match(type="GLOBAL_POSITION_INT", blocking=True, timeout=2.0)
                 if msg is None:
-                    gcs.mav.command_long_send(1, 1, mavutil.mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, 0, position, 1e5, 0, 0, 0, 0, 0)
+                    gcs.mav.command_long_send(
+                        1, 1, mavutil.mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, 0, position, 1e5, 0, 0, 0, 0, 0
+                    )
                     continue
                 pilot(gcs, msg.time_boot_ms / 1000.0, msg)
             gcs.close()
@@ -364,7 +395,9 @@ def fly_companion(workdir: Path, urls: tuple[str, str], mass_kg: float, speedup:
             proc.wait(10)
     folders = sorted(p for p in log_dir.iterdir() if p.is_dir())
     if not folders:
-        raise RuntimeError(f"companion left no flight log (exit {proc.returncode}): {out.read_text(errors='replace')[-1500:]}")
+        raise RuntimeError(
+            f"companion left no flight log (exit {proc.returncode}): {out.read_text(errors='replace')[-1500:]}"
+        )
     return folders[-1]
 
 
@@ -372,9 +405,26 @@ def fly_companion(workdir: Path, urls: tuple[str, str], mass_kg: float, speedup:
 def fake_autopilot(workdir: Path, wind_m_s: float, preset: Path, speedup: float, seed: int):
     """``stwind-sitl`` with ``preset`` and its state-estimate model, two links (companion,
     ground station), SIM_WIND_T 1 set over the second as on the real one; yields the URLs."""
-    cmd = [sys.executable, "-m", "sitl.cli", "--config", str(preset), "--connect", "tcpin:127.0.0.1:0",
-           "--connect", "tcpin:127.0.0.1:0", "--speedup", f"{speedup:g}", "--wind-speed", f"{wind_m_s:g}",
-           "--wind-from-deg", f"{WIND_FROM_DEG:g}", "--noise", "--seed", str(seed)]
+    cmd = [
+        sys.executable,
+        "-m",
+        "sitl.cli",
+        "--config",
+        str(preset),
+        "--connect",
+        "tcpin:127.0.0.1:0",
+        "--connect",
+        "tcpin:127.0.0.1:0",
+        "--speedup",
+        f"{speedup:g}",
+        "--wind-speed",
+        f"{wind_m_s:g}",
+        "--wind-from-deg",
+        f"{WIND_FROM_DEG:g}",
+        "--noise",
+        "--seed",
+        str(seed),
+    ]
     err = open(workdir / "sitl.out", "wb")
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=err, stdin=subprocess.DEVNULL, text=True)
     try:
@@ -422,9 +472,17 @@ def _autopilot(ap: str, folder: Path, wind_m_s: float, binary: Path | None, pres
     return real_autopilot(folder, wind_m_s, binary, speedup)
 
 
-def compare(winds: list[float], binary: Path | None, preset: Path = PRESET, speedup: float = 5.0,
-            seed: int = 1, workdir: Path | None = None, timeout_s: float = 300.0, autopilots=AUTOPILOTS,
-            ramp: bool = True) -> dict:
+def compare(
+    winds: list[float],
+    binary: Path | None,
+    preset: Path = PRESET,
+    speedup: float = 5.0,
+    seed: int = 1,
+    workdir: Path | None = None,
+    timeout_s: float = 300.0,
+    autopilots=AUTOPILOTS,
+    ramp: bool = True,
+) -> dict:
     """{"winds": {wind: {autopilot: FlightFigures as dict, "fake_over_real": ratios}},
     "ramp": {autopilot: RampFigures as dict, ...}} (the ramp run only with ``ramp``)."""
     root = Path(workdir) if workdir is not None else Path(tempfile.mkdtemp(prefix="stwind-compare-"))
@@ -520,8 +578,10 @@ def format_table(results: dict) -> str:
         lines.append(f"wind {wind} m/s from {WIND_FROM_DEG:g} deg")
         _table_rows(lines, row, FIGURES)
     if "ramp" in results:
-        lines.append(f"wind ramp {RAMP_FROM_M_S:g} -> {RAMP_TO_M_S:g} m/s at {RAMP_RATE_M_S2:g} m/s per s, alarm at "
-                     f"{RAMP_LAYERS[0]['alarm']['alarm_force_n']:g} N")
+        lines.append(
+            f"wind ramp {RAMP_FROM_M_S:g} -> {RAMP_TO_M_S:g} m/s at {RAMP_RATE_M_S2:g} m/s per s, alarm at "
+            f"{RAMP_LAYERS[0]['alarm']['alarm_force_n']:g} N"
+        )
         _table_rows(lines, results["ramp"], RAMP_FIGURES)
     return "\n".join(lines)
 

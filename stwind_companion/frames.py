@@ -141,6 +141,7 @@ def tilt_angle(roll: float, pitch: float) -> float:
 
 # --- MAVLink / log units <-> SI -------------------------------------------------------
 
+
 def deg_to_rad(deg: float) -> float:
     return math.radians(deg)
 
@@ -226,6 +227,7 @@ def wind_from_direction_to_force_direction(from_deg: float) -> tuple[float, floa
 
 
 # --- quaternion helpers on plain floats (the simulator's 400 Hz inner loop) -------------
+
 
 def quaternion_conjugate(q: Sequence[float]) -> tuple[float, float, float, float]:
     """Inverse of a unit quaternion (w, x, y, z)."""

@@ -9,8 +9,9 @@ flies from where the vehicle is.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Protocol, Sequence
+from typing import Protocol
 
 from stwind_companion.control.types import Reference, Vec3
 
@@ -129,12 +130,16 @@ class Waypoints:
         return Reference(_add(self.origin_ned, self.points_ned[-1]), yaw=self.yaw)
 
 
-def line(start_ned: Vec3, end_ned: Vec3, speed_m_s: float, hold_s: float, origin_ned: Vec3 = (0.0, 0.0, 0.0)) -> Waypoints:
+def line(
+    start_ned: Vec3, end_ned: Vec3, speed_m_s: float, hold_s: float, origin_ned: Vec3 = (0.0, 0.0, 0.0)
+) -> Waypoints:
     """A straight line at constant speed, then hold (``paper-line``, docs/method.md#scenarios-and-metrics)."""
     return Waypoints((start_ned, end_ned), speed_m_s=speed_m_s, hold_s=hold_s, origin_ned=origin_ned)
 
 
-def join_from_state(base: Trajectory, state, t_start: float, engagement, acceleration_ned: Vec3 = (0.0, 0.0, 0.0)) -> "Join":
+def join_from_state(
+    base: Trajectory, state, t_start: float, engagement, acceleration_ned: Vec3 = (0.0, 0.0, 0.0)
+) -> Join:
     """``base`` joined from a :class:`~stwind_companion.control.types.VehicleState` at
     mission time ``t_start`` with the limits of the config's ``controller.engagement``."""
     start = Reference(tuple(state.position_ned), tuple(state.velocity_ned), tuple(acceleration_ned))  # type: ignore[arg-type]
@@ -185,7 +190,9 @@ class Join:
         e2 = [s - m for s, m in zip(self.start.acceleration_ned, b.acceleration_ned)]
         chosen = None
         for rate in JOIN_RATES_1_S:
-            coeffs = tuple((p, v + rate * p, 0.5 * (a + 2.0 * rate * v + rate * rate * p)) for p, v, a in zip(e0, e1, e2))
+            coeffs = tuple(
+                (p, v + rate * p, 0.5 * (a + 2.0 * rate * v + rate * rate * p)) for p, v, a in zip(e0, e1, e2)
+            )
             chosen = (rate, coeffs)
             if self._within_limits(rate, coeffs):
                 break
@@ -219,4 +226,6 @@ class Join:
         vel_c = [_decay_derivative(c, rate) for c in self._coeffs]
         vel = tuple(_poly(c, tau) * decay for c in vel_c)
         acc = tuple(_poly(_decay_derivative(c, rate), tau) * decay for c in vel_c)
-        return Reference(_add(ref.position_ned, pos), _add(ref.velocity_ned, vel), _add(ref.acceleration_ned, acc), ref.yaw)
+        return Reference(
+            _add(ref.position_ned, pos), _add(ref.velocity_ned, vel), _add(ref.acceleration_ned, acc), ref.yaw
+        )

@@ -18,9 +18,10 @@ import dataclasses
 import math
 import types
 import typing
+from collections.abc import Sequence
 from dataclasses import field
 from pathlib import Path
-from typing import Any, Literal, Sequence, TypeVar
+from typing import Any, Literal, TypeVar
 
 import yaml
 
@@ -108,8 +109,12 @@ def as_paths(paths: str | Path | Sequence[str | Path] | None) -> list[Path]:
     return [Path(p) for p in paths]
 
 
-def load_layers(schema: type[T], default_path: Path, paths: str | Path | Sequence[str | Path] | None = None,
-                overrides: dict | None = None) -> tuple[T, Origins]:
+def load_layers(
+    schema: type[T],
+    default_path: Path,
+    paths: str | Path | Sequence[str | Path] | None = None,
+    overrides: dict | None = None,
+) -> tuple[T, Origins]:
     """Build ``schema`` from its defaults file, user files (in order) and overrides on top.
 
     Returns the config (its ``source_files`` set, if the schema has that field) and the
@@ -164,7 +169,12 @@ def _optional_inner(tp: Any) -> Any:
 def _check_bounds(value: float, meta: typing.Mapping, where: str) -> None:
     if not math.isfinite(value):
         raise ConfigError(f"{where}: must be a finite number, got {value}")
-    for name, op, text in (("gt", float.__gt__, ">"), ("ge", float.__ge__, ">="), ("lt", float.__lt__, "<"), ("le", float.__le__, "<=")):
+    for name, op, text in (
+        ("gt", float.__gt__, ">"),
+        ("ge", float.__ge__, ">="),
+        ("lt", float.__lt__, "<"),
+        ("le", float.__le__, "<="),
+    ):
         bound = meta.get(name)
         if bound is not None and not op(float(value), float(bound)):
             raise ConfigError(f"{where}: must be {text} {bound}, got {value}")

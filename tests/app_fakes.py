@@ -64,7 +64,11 @@ class Plant:
         if not armed:
             self.velocity = [0.0, 0.0, 0.0]
             return
-        if mode in (4, 20) and self.climb_to is None and not (on_ground and self.thrust_n < self.mass_kg * GRAVITY_M_S2):
+        if (
+            mode in (4, 20)
+            and self.climb_to is None
+            and not (on_ground and self.thrust_n < self.mass_kg * GRAVITY_M_S2)
+        ):
             e = thrust_axis_ned(*self.attitude)
             acc = [-(self.thrust_n / self.mass_kg) * e[i] for i in range(3)]
             acc[2] += GRAVITY_M_S2
@@ -99,15 +103,15 @@ class FakeVehicle:
         self.mode = 0
         self.armed = False
         self.ekf_flags = 831
-        self.setpoints: list = []       # (vehicle time, setpoint)
-        self.texts: list = []           # (severity, text)
-        self.mode_requests: list = []   # (vehicle time, custom mode, confirmed?)
+        self.setpoints: list = []  # (vehicle time, setpoint)
+        self.texts: list = []  # (severity, text)
+        self.mode_requests: list = []  # (vehicle time, custom mode, confirmed?)
         self.named: list = []
         self.refuse_modes: set = set()
         self.slow_modes: set = set()
         self.pending_tx: list = []
-        self.submitted: list = []      # transactions never answered (see submit)
-        self.arm_refusals = 0           # how many arm attempts fail first
+        self.submitted: list = []  # transactions never answered (see submit)
+        self.arm_refusals = 0  # how many arm attempts fail first
         self.autopilot_disarms_on_touchdown = True
         self.touchdown_at: float | None = None
 

@@ -14,8 +14,8 @@ from pathlib import Path
 
 import pytest
 import yaml
-
 from real_sitl_harness import SITL_PARAMS, ground_station
+
 from stwind_companion import compare
 
 WATCHDOG_LUA = Path(compare.__file__).resolve().parent / "service" / "stwind_watchdog.lua"

@@ -28,7 +28,9 @@ REAL_SITL_SPEEDUP = float(os.environ.get("STWIND_SITL_SPEEDUP", "5"))
 def pytest_configure(config):
     config.addinivalue_line("markers", "real_sitl: flies the real ArduCopter SITL binary (skips where absent)")
     config.addinivalue_line("markers", "slow: takes more than a few seconds of wall time")
-    config.addinivalue_line("markers", "mavproxy: drives MAVProxy, the ground station (skips where it is not installed)")
+    config.addinivalue_line(
+        "markers", "mavproxy: drives MAVProxy, the ground station (skips where it is not installed)"
+    )
 
 
 @pytest.fixture(scope="session")
@@ -60,10 +62,12 @@ def real_sitl(arducopter_binary, real_sitl_netns, tmp_path):
     copter.parm plus ``params``) in ``tmp_path/sitl``; every one is killed at teardown."""
     started: list[ArduCopterSitl] = []
 
-    def start(params: dict | None = None, *, speedup: float = REAL_SITL_SPEEDUP, name: str = "sitl",
-              scripts: tuple = ()) -> ArduCopterSitl:
-        sitl = ArduCopterSitl(arducopter_binary, tmp_path / name, params, speedup=speedup, instance=len(started),
-                              scripts=scripts)
+    def start(
+        params: dict | None = None, *, speedup: float = REAL_SITL_SPEEDUP, name: str = "sitl", scripts: tuple = ()
+    ) -> ArduCopterSitl:
+        sitl = ArduCopterSitl(
+            arducopter_binary, tmp_path / name, params, speedup=speedup, instance=len(started), scripts=scripts
+        )
         started.append(sitl)
         try:
             return sitl.start()

@@ -34,17 +34,34 @@ def level_hover(t: float):
 class Peer(threading.Thread):
     """Talks to a companion listening on ``udpin:127.0.0.1:PORT``."""
 
-    def __init__(self, port: int, *, sysid: int = 1, params: dict | None = None, heartbeat_hz: float = 20.0,
-                 deny_intervals: tuple[int, ...] = (), ack_commands: bool = True, stick_modes: bool = True,
-                 arm_refusal: str | None = None, telemetry=level_hover, signing_key: bytes | None = None,
-                 stream_without_request: bool = False, mode: int = 0, ignore_commands: tuple[int, ...] = (),
-                 gimbal_heartbeat: bool = False, ack_target: tuple[int, int] = (0, 0)):
+    def __init__(
+        self,
+        port: int,
+        *,
+        sysid: int = 1,
+        params: dict | None = None,
+        heartbeat_hz: float = 20.0,
+        deny_intervals: tuple[int, ...] = (),
+        ack_commands: bool = True,
+        stick_modes: bool = True,
+        arm_refusal: str | None = None,
+        telemetry=level_hover,
+        signing_key: bytes | None = None,
+        stream_without_request: bool = False,
+        mode: int = 0,
+        ignore_commands: tuple[int, ...] = (),
+        gimbal_heartbeat: bool = False,
+        ack_target: tuple[int, int] = (0, 0),
+    ):
         super().__init__(daemon=True)
-        self.conn = mavutil.mavlink_connection(f"udpout:127.0.0.1:{port}", source_system=sysid, source_component=1,
-                                               dialect="ardupilotmega")
+        self.conn = mavutil.mavlink_connection(
+            f"udpout:127.0.0.1:{port}", source_system=sysid, source_component=1, dialect="ardupilotmega"
+        )
         if signing_key is not None:
             self.conn.setup_signing(signing_key, sign_outgoing=True)
-        self.params = dict(params if params is not None else {"GUID_OPTIONS": 8.0, "ANGLE_MAX": 4500.0, "MOT_THST_HOVER": 0.39})
+        self.params = dict(
+            params if params is not None else {"GUID_OPTIONS": 8.0, "ANGLE_MAX": 4500.0, "MOT_THST_HOVER": 0.39}
+        )
         self.heartbeat_period = 1.0 / heartbeat_hz
         self.deny_intervals = set(deny_intervals)
         self.ack_commands = ack_commands

@@ -42,8 +42,8 @@ log = logging.getLogger(__name__)
 MAGIC_V1 = 0xFE
 MAGIC_V2 = 0xFD
 SIGNATURE_LEN = 13
-UP = "up"        # companion -> autopilot
-DOWN = "down"    # autopilot -> companion
+UP = "up"  # companion -> autopilot
+DOWN = "down"  # autopilot -> companion
 
 
 def split_frames(buf: bytearray) -> list[bytes]:
@@ -74,7 +74,7 @@ def split_frames(buf: bytearray) -> list[bytes]:
             continue
         if n - i < size:
             break
-        out.append(bytes(buf[i:i + size]))
+        out.append(bytes(buf[i : i + size]))
         i += size
     del buf[:i]
     return out
@@ -95,8 +95,8 @@ class Pause:
 
     duration_s: float
     start_s: float | None = None
-    began_s: float | None = None      # vehicle time of the first dropped frame's window
-    ended_s: float | None = None      # vehicle time of the first frame let through again
+    began_s: float | None = None  # vehicle time of the first dropped frame's window
+    ended_s: float | None = None  # vehicle time of the first frame let through again
     dropped: collections.Counter = field(default_factory=collections.Counter)  # frames lost, by direction
     done: threading.Event = field(default_factory=threading.Event)
 

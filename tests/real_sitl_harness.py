@@ -20,11 +20,11 @@ from pathlib import Path
 
 import numpy as np
 from pymavlink import mavutil
-
 from sitl_client import Client
+
+from stwind_companion.app.flightlog import read_cycles
 from stwind_companion.compare import TrackingFigures, tracking_figures  # noqa: F401  (the tests' figures)
 from stwind_companion.compare import write_companion_config as write_config  # noqa: F401
-from stwind_companion.app.flightlog import read_cycles
 
 GRAVITY = 9.80665
 SITL_MASS_KG = 3.0
@@ -114,8 +114,21 @@ def start_companion(workdir: Path, url: str, config: Path, *args: str, speedup: 
     log_dir = workdir / "logs"
     log_dir.mkdir(parents=True, exist_ok=True)
     out = workdir / "companion.out"
-    cmd = [sys.executable, "-m", "stwind_companion.cli", "run", "--connect", url, "--config", str(config),
-           "--log-dir", str(log_dir), "--time-scale", f"{speedup:g}", *args]
+    cmd = [
+        sys.executable,
+        "-m",
+        "stwind_companion.cli",
+        "run",
+        "--connect",
+        url,
+        "--config",
+        str(config),
+        "--log-dir",
+        str(log_dir),
+        "--time-scale",
+        f"{speedup:g}",
+        *args,
+    ]
     with open(out, "wb") as f:
         proc = subprocess.Popen(cmd, stdout=f, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
     return CompanionRun(proc, log_dir, out)
@@ -138,8 +151,9 @@ def commanded_tilt_deg(c: dict[str, np.ndarray]) -> np.ndarray:
     return np.degrees(np.arccos(np.cos(c["cmd_roll_rad"]) * np.cos(c["cmd_pitch_rad"])))
 
 
-def engagement_figures(c: dict[str, np.ndarray], mass_kg: float, start_s: float | None = None,
-                       window_s: float = 5.0) -> EngagementFigures:
+def engagement_figures(
+    c: dict[str, np.ndarray], mass_kg: float, start_s: float | None = None, window_s: float = 5.0
+) -> EngagementFigures:
     """``start_s``: vehicle time the seam starts (default: the first TRACKING row)."""
     tracking = c["state"] == "TRACKING"
     t = c["time_s"]
@@ -149,5 +163,10 @@ def engagement_figures(c: dict[str, np.ndarray], mass_kg: float, start_s: float 
     tilt = commanded_tilt_deg(c)
     thrust = c["cmd_thrust_n"] / (mass_kg * GRAVITY)
     err = np.hypot(c["x_m"] - c["ref_x_m"], c["y_m"] - c["ref_y_m"])[tracking]
-    return EngagementFigures(float(np.nanmax(tilt[first])), float(np.nanmax(tilt[steady])) if steady.any() else math.nan,
-                             float(np.nanmin(thrust[first])), float(np.nanmax(thrust[first])), float(np.nanmax(err)))
+    return EngagementFigures(
+        float(np.nanmax(tilt[first])),
+        float(np.nanmax(tilt[steady])) if steady.any() else math.nan,
+        float(np.nanmin(thrust[first])),
+        float(np.nanmax(thrust[first])),
+        float(np.nanmax(err)),
+    )

@@ -16,12 +16,25 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink  # noqa: E402
 from sitl.autopilot.params import PAPER_VEHICLE_AUTOPILOT  # noqa: E402
 from sitl.config import load_sitl_config  # noqa: E402
 
-FAST_BOOT = {"ready_s": 0.5, "ekf_attitude_s": 1.0, "gps_detected_s": 1.5, "ekf_origin_s": 2.0, "arm_ready_s": 2.5, "ekf_position_s": 8.0}
+FAST_BOOT = {
+    "ready_s": 0.5,
+    "ekf_attitude_s": 1.0,
+    "gps_detected_s": 1.5,
+    "ekf_origin_s": 2.0,
+    "arm_ready_s": 2.5,
+    "ekf_position_s": 8.0,
+}
 """A start-up timeline 10x shorter than ArduCopter's, same order of events."""
 FAST_BOOT_EARLY_GPS = {**FAST_BOOT, "ekf_position_s": 4.0}
 """FAST_BOOT with the EKF using GPS at 4 s: the companion's flights that boot on the ground."""
-QUICK_BOOT = {"ready_s": 0.2, "ekf_attitude_s": 0.4, "gps_detected_s": 0.6, "ekf_origin_s": 0.8, "arm_ready_s": 1.0,
-              "ekf_position_s": 1.5}
+QUICK_BOOT = {
+    "ready_s": 0.2,
+    "ekf_attitude_s": 0.4,
+    "gps_detected_s": 0.6,
+    "ekf_origin_s": 0.8,
+    "arm_ready_s": 1.0,
+    "ekf_position_s": 1.5,
+}
 """ArduCopter's boot order, shortened further: the EKF uses GPS at 1.5 s of sim time."""
 
 
@@ -40,7 +53,9 @@ class Client:
 
     def __init__(self, port: int | str, key: bytes | None = None, sysid: int = 255, compid: int = 190):
         url = port if isinstance(port, str) else f"udpout:127.0.0.1:{port}"
-        self.conn = mavutil.mavlink_connection(url, source_system=sysid, source_component=compid, dialect="ardupilotmega")
+        self.conn = mavutil.mavlink_connection(
+            url, source_system=sysid, source_component=compid, dialect="ardupilotmega"
+        )
         self.conn.mav = mavlink.MAVLink(self.conn, srcSystem=sysid, srcComponent=compid)
         self.conn.mav.robust_parsing = True
         if key is not None:
@@ -84,7 +99,9 @@ class Client:
         return None if ack is None else ack.result
 
     def set_mode(self, mode: int, timeout_s: float = 5.0):
-        return self.command(mavlink.MAV_CMD_DO_SET_MODE, mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, mode, timeout_s=timeout_s)
+        return self.command(
+            mavlink.MAV_CMD_DO_SET_MODE, mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, mode, timeout_s=timeout_s
+        )
 
     def request(self, msg_id: int):
         """MAV_CMD_REQUEST_MESSAGE; the message (it arrives before the ACK) or None."""
@@ -118,7 +135,16 @@ class Client:
     def position(self, ref, type_mask: int = 2048) -> None:
         """SET_POSITION_TARGET_LOCAL_NED with position, velocity and acceleration."""
         self.mav.set_position_target_local_ned_send(
-            0, 1, 1, mavlink.MAV_FRAME_LOCAL_NED, type_mask, *ref.position_ned, *ref.velocity_ned, *ref.acceleration_ned, ref.yaw, 0.0
+            0,
+            1,
+            1,
+            mavlink.MAV_FRAME_LOCAL_NED,
+            type_mask,
+            *ref.position_ned,
+            *ref.velocity_ned,
+            *ref.acceleration_ned,
+            ref.yaw,
+            0.0,
         )
 
 

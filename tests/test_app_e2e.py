@@ -15,12 +15,12 @@ from typing import NamedTuple
 
 import numpy as np
 import pytest
+from sitl_client import FAST_BOOT_EARLY_GPS
 
 from sitl.autopilot.params import PAPER_VEHICLE_AUTOPILOT
 from sitl.config import load_sitl_config
 from sitl.plant.wind import RampForce
 from sitl.server import FakeAutopilot
-from sitl_client import FAST_BOOT_EARLY_GPS
 from stwind_companion.app.demo import EXPECTED_STATES, MissionWind, run_demo, start_on_tracking
 from stwind_companion.app.runner import Flight
 from stwind_companion.config import load_config
@@ -52,9 +52,12 @@ class Setup(NamedTuple):
 def test_config(**overrides) -> Setup:
     # At speed-up 5 a stall of a busy test machine counts five times in the loop latency
     # (vehicle time); the latency guard has its own tests with its own limit.
-    base = {"autopilot": {"boot": FAST_BOOT_EARLY_GPS, "guid_options": 8, **PAPER_VEHICLE_AUTOPILOT},
-            "mavlink": {"streams": {"sim_truth_hz": 10.0}}, "supervisor": {"engage": "on_guided"},
-            "link": {"latency_max_s": 0.3}}
+    base = {
+        "autopilot": {"boot": FAST_BOOT_EARLY_GPS, "guid_options": 8, **PAPER_VEHICLE_AUTOPILOT},
+        "mavlink": {"streams": {"sim_truth_hz": 10.0}},
+        "supervisor": {"engage": "on_guided"},
+        "link": {"latency_max_s": 0.3},
+    }
     merged = _merge(base, overrides)
     plant = {"autopilot": merged.pop("autopilot")}
     return Setup(load_config(overrides=merged), load_sitl_config(overrides=plant))
@@ -66,16 +69,43 @@ test_config.__test__ = False  # a helper, not a test
 class Run:
     """One companion flight against the fake autopilot; results for the assertions."""
 
-    def __init__(self, tmp_path, setup: Setup, *, mission="circle", profile=None, airborne=True, noise=False, seed=None,
-                 speedup=None, links=1, on_tracking=None, on_cycle=None, connect_only=False):
+    def __init__(
+        self,
+        tmp_path,
+        setup: Setup,
+        *,
+        mission="circle",
+        profile=None,
+        airborne=True,
+        noise=False,
+        seed=None,
+        speedup=None,
+        links=1,
+        on_tracking=None,
+        on_cycle=None,
+        connect_only=False,
+    ):
         self.config = config = setup.companion
         self.wind = MissionWind(profile) if profile is not None else None
         kw = {"wind": self.wind} if self.wind is not None else {}
-        self.autopilot = FakeAutopilot(setup.plant, links=["udpin:127.0.0.1:0"] * links, lockstep=speedup is None,
-                                       speedup=speedup, airborne=airborne, noise=noise, seed=seed, **kw)
+        self.autopilot = FakeAutopilot(
+            setup.plant,
+            links=["udpin:127.0.0.1:0"] * links,
+            lockstep=speedup is None,
+            speedup=speedup,
+            airborne=airborne,
+            noise=noise,
+            seed=seed,
+            **kw,
+        )
         self.autopilot.start()
-        self.flight = Flight(config, url=f"udpout:127.0.0.1:{self.autopilot.ports[0]}", mission=mission,
-                             log_dir=tmp_path, time_scale=speedup or 1.0)
+        self.flight = Flight(
+            config,
+            url=f"udpout:127.0.0.1:{self.autopilot.ports[0]}",
+            mission=mission,
+            log_dir=tmp_path,
+            time_scale=speedup or 1.0,
+        )
         try:
             self.flight.connect()
             if connect_only:
@@ -149,14 +179,18 @@ def test_paper_circle_5n_over_mavlink(tmp_path):
     # 5 N needs a 26 deg lean on the ground, more than the land detector allows: still armed
     assert run.outcome.ok and run.outcome.landed_still_armed
     assert [s for s, _ in run.states] == ["WAITING_HEALTHY", "TRACKING", "LANDING", "DONE"]
-    in_process = run_scenario(cfg.companion, get_scenario("paper-circle"), "sta-observer", wind_n=5.0, plant_config=cfg.plant)
+    in_process = run_scenario(
+        cfg.companion, get_scenario("paper-circle"), "sta-observer", wind_n=5.0, plant_config=cfg.plant
+    )
     sim = compute_metrics(in_process, in_process.alarm_levels_n[1], True)
     baseline = fly_position_targets(cfg)
-    print(f"\npaper-circle 5 N over MAVLink: RMSE {m['rmse_m']:.4f} m, steady {m['rmse_steady_m']:.4f} m, "
-          f"max {m['max_error_m']:.3f} m, MSE x/y {m['mse_x_m2']:.5f}/{m['mse_y_m2']:.5f}, "
-          f"force error {m['force_relative_error'] * 100:.2f} %, thrust scale {run.summary['thrust_scale']:.4f}\n"
-          f"in-process: RMSE {sim.rmse_xy:.4f} m, steady {sim.rmse_steady:.4f} m\n"
-          f"fake autopilot position targets: RMSE {baseline['rmse_m']:.4f} m, steady {baseline['rmse_steady_m']:.4f} m")
+    print(
+        f"\npaper-circle 5 N over MAVLink: RMSE {m['rmse_m']:.4f} m, steady {m['rmse_steady_m']:.4f} m, "
+        f"max {m['max_error_m']:.3f} m, MSE x/y {m['mse_x_m2']:.5f}/{m['mse_y_m2']:.5f}, "
+        f"force error {m['force_relative_error'] * 100:.2f} %, thrust scale {run.summary['thrust_scale']:.4f}\n"
+        f"in-process: RMSE {sim.rmse_xy:.4f} m, steady {sim.rmse_steady:.4f} m\n"
+        f"fake autopilot position targets: RMSE {baseline['rmse_m']:.4f} m, steady {baseline['rmse_steady_m']:.4f} m"
+    )
     assert m["rmse_steady_m"] <= 0.02
     assert m["rmse_m"] <= 1.5 * sim.rmse_xy
     assert m["rmse_m"] < baseline["rmse_m"] and m["rmse_steady_m"] < baseline["rmse_steady_m"]
@@ -174,7 +208,12 @@ def test_paper_circle_5n_over_mavlink(tmp_path):
     steady_fy = [v for t, v in fy if 15.0 < t - t0 < 40.0]
     assert np.median(steady_fy) == pytest.approx(5.0, abs=0.05)
     texts = [m.text for m in out if m.get_type() == "STATUSTEXT"]
-    assert [t.split(":")[0] for t in texts if t.startswith("STW ")] == ["STW WAITING_HEALTHY", "STW TRACKING", "STW LANDING", "STW DONE"]
+    assert [t.split(":")[0] for t in texts if t.startswith("STW ")] == [
+        "STW WAITING_HEALTHY",
+        "STW TRACKING",
+        "STW LANDING",
+        "STW DONE",
+    ]
     true_hover = cfg.plant.vehicle.weight_n / cfg.plant.vehicle.max_thrust_n
     assert run.summary["thrust_scale"] == pytest.approx(cfg.plant.autopilot.mot_thst_hover / true_hover, rel=0.03)
 
@@ -187,8 +226,9 @@ def fly_position_targets(cfg) -> dict:
     traj = Circle(3.0, 20.0, 40.0, origin_ned=(0.0, 0.0, -2.0))
     errors = []
     with FakeAutopilot(cfg.plant, lockstep=True, airborne=True, wind=wind) as fa:
-        conn = mavutil.mavlink_connection(f"udpout:127.0.0.1:{fa.port}", source_system=255, source_component=190,
-                                          dialect="ardupilotmega")
+        conn = mavutil.mavlink_connection(
+            f"udpout:127.0.0.1:{fa.port}", source_system=255, source_component=190, dialect="ardupilotmega"
+        )
         conn.mav.heartbeat_send(6, 8, 0, 0, 4)
         conn.mav.command_long_send(1, 1, 511, 0, 32, 20000, 0, 0, 0, 0, 0)
         t0 = None
@@ -206,12 +246,22 @@ def fly_position_targets(cfg) -> dict:
             errors.append((tm, msg.x - ref.position_ned[0], msg.y - ref.position_ned[1]))
             nxt = traj.reference(tm + 0.02)
             # type_mask 0x800: position, velocity, acceleration and yaw used; yaw rate ignored
-            conn.mav.set_position_target_local_ned_send(int(msg.time_boot_ms), 1, 1, 1, 0x0800,
-                                                        *nxt.position_ned, *nxt.velocity_ned, *nxt.acceleration_ned, 0.0, 0.0)
+            conn.mav.set_position_target_local_ned_send(
+                int(msg.time_boot_ms),
+                1,
+                1,
+                1,
+                0x0800,
+                *nxt.position_ned,
+                *nxt.velocity_ned,
+                *nxt.acceleration_ned,
+                0.0,
+                0.0,
+            )
         conn.close()
     e = np.asarray(errors)
     eh = np.hypot(e[:, 1], e[:, 2])
-    return {"rmse_m": float(np.sqrt(np.mean(eh ** 2))), "rmse_steady_m": float(np.sqrt(np.mean(eh[e[:, 0] > 15.0] ** 2)))}
+    return {"rmse_m": float(np.sqrt(np.mean(eh**2))), "rmse_steady_m": float(np.sqrt(np.mean(eh[e[:, 0] > 15.0] ** 2)))}
 
 
 def test_wind_ramp_alarm_lands(tmp_path):
@@ -239,8 +289,10 @@ def test_calm_with_noise_two_minutes_no_false_alarm(tmp_path):
     cfg = test_config(mission={"hover": {"duration_s": 120.0}})
     run = Run(tmp_path, cfg, mission="hover", noise=True, seed=7)
     m = run.metrics
-    print(f"\ncalm + noise, 120 s: peak estimate {m['peak_wind_estimate_n']:.3f} N, RMSE {m['rmse_m']:.4f} m, "
-          f"wall {run.summary['wall_time_s']:.1f} s, autopilot {run.autopilot.stats()}")
+    print(
+        f"\ncalm + noise, 120 s: peak estimate {m['peak_wind_estimate_n']:.3f} N, RMSE {m['rmse_m']:.4f} m, "
+        f"wall {run.summary['wall_time_s']:.1f} s, autopilot {run.autopilot.stats()}"
+    )
     assert run.summary["outcome"]["transitions"][1][2] == "TRACKING"
     assert run.flight.supervisor.record.mission_time_s[-1] > 119.9
     assert run.outcome.alarm_time_s is None and run.outcome.warnings == 0
@@ -257,8 +309,12 @@ def test_pilot_loiter_stops_setpoints_and_mode_is_never_changed_back(tmp_path):
             return
         t = sup.vehicle_time_s - sup.mission_start_s
         if "conn" not in gcs:
-            gcs["conn"] = mavutil.mavlink_connection(f"udpout:127.0.0.1:{run.autopilot.ports[1]}", source_system=255,
-                                                     source_component=190, dialect="ardupilotmega")
+            gcs["conn"] = mavutil.mavlink_connection(
+                f"udpout:127.0.0.1:{run.autopilot.ports[1]}",
+                source_system=255,
+                source_component=190,
+                dialect="ardupilotmega",
+            )
             gcs["conn"].mav.heartbeat_send(6, 8, 0, 0, 4)
         if t > 10.0 and "loiter" not in gcs:
             gcs["loiter"] = t
@@ -272,10 +328,16 @@ def test_pilot_loiter_stops_setpoints_and_mode_is_never_changed_back(tmp_path):
     assert [s for s, _ in run.states] == ["WAITING_HEALTHY", "TRACKING", "YIELDED", "DONE"]
     assert run.outcome.ok and run.outcome.landed_disarmed
     log = run.tlog()
-    first_loiter = next(i for i, (d, m) in enumerate(log) if d == "in" and m.get_type() == "HEARTBEAT" and m.custom_mode == 5)
-    after = log[first_loiter + 1:]
+    first_loiter = next(
+        i for i, (d, m) in enumerate(log) if d == "in" and m.get_type() == "HEARTBEAT" and m.custom_mode == 5
+    )
+    after = log[first_loiter + 1 :]
     assert not [m for d, m in after if d == "out" and m.get_type() == "SET_ATTITUDE_TARGET"]
-    assert not [m for d, m in after if d == "out" and (m.get_type() == "SET_MODE" or (m.get_type() == "COMMAND_LONG" and m.command == 176))]
+    assert not [
+        m
+        for d, m in after
+        if d == "out" and (m.get_type() == "SET_MODE" or (m.get_type() == "COMMAND_LONG" and m.command == 176))
+    ]
     before = [m for d, m in log[:first_loiter] if d == "out" and m.get_type() == "SET_ATTITUDE_TARGET"]
     assert len(before) > 400  # it was flying the circle
 
@@ -309,7 +371,9 @@ def test_guid_options_without_bit3_refuses_to_engage(tmp_path, capsys):
     from stwind_companion.cli import main
 
     cfg = test_config(autopilot={"guid_options": 0})
-    with pytest.raises(EngageRefused, match=r"GUID_OPTIONS is 0: without bit 3 \(value 8\).*climb rate.*Fix: set GUID_OPTIONS to 8"):
+    with pytest.raises(
+        EngageRefused, match=r"GUID_OPTIONS is 0: without bit 3 \(value 8\).*climb rate.*Fix: set GUID_OPTIONS to 8"
+    ):
         Run(tmp_path / "api", cfg, connect_only=True)
     with FakeAutopilot(cfg.plant, lockstep=True, airborne=True) as fa:
         code = main(["-q", "run", "--connect", f"udpout:127.0.0.1:{fa.port}", "--log-dir", str(tmp_path / "cli")])
@@ -337,7 +401,7 @@ def test_bad_telemetry_never_commands_outside_limits(tmp_path):
 
         def install():
             fa.telemetry.builders[30] = broken_attitude
-            fa.firmware.ekf.start_gps_glitch(t0 + 9.0, 0.1, (100.0, 0.0, 0.0))   # a spike: rejected
+            fa.firmware.ekf.start_gps_glitch(t0 + 9.0, 0.1, (100.0, 0.0, 0.0))  # a spike: rejected
             fa.firmware.ekf.start_gps_glitch(t0 + 12.0, 1.0, (100.0, 0.0, 0.0))  # held 1 s: an EKF reset
 
         fa.call(install)
@@ -368,8 +432,11 @@ def test_bad_telemetry_never_commands_outside_limits(tmp_path):
     # the vehicle itself never went anywhere: its TRUE track stayed on the circle as
     # flown (the mission joined from the vehicle at the engagement)
     circle = run.flight.supervisor.reference_trajectory
-    off = [math.hypot(x - circle.reference(t).position_ned[0], y - circle.reference(t).position_ned[1])
-           for t, x, y in truth if 3.0 < t < 20.0]
+    off = [
+        math.hypot(x - circle.reference(t).position_ned[0], y - circle.reference(t).position_ned[1])
+        for t, x, y in truth
+        if 3.0 < t < 20.0
+    ]
     print(f"\nbad telemetry: rejected {dict(rejected)}; true track max {max(off):.3f} m off the circle after t = 3 s")
     assert max(off) < 0.25 and run.outcome.ok
 
@@ -379,8 +446,11 @@ def test_signed_link_flies_and_a_keyless_companion_is_told_why(tmp_path):
     key_file = tmp_path / "signing.key"
     key_file.write_text(key.hex())
     key_file.chmod(0o600)
-    cfg = test_config(autopilot={"signing_key_hex": key.hex()}, mission={"hover": {"duration_s": 5.0}},
-                      mavlink={"signing_key_file": str(key_file)})
+    cfg = test_config(
+        autopilot={"signing_key_hex": key.hex()},
+        mission={"hover": {"duration_s": 5.0}},
+        mavlink={"signing_key_file": str(key_file)},
+    )
     run = Run(tmp_path / "signed", cfg, mission="hover")
     assert run.outcome.ok and run.flight.vehicle.setpoints_sent > 200
     # MAVLink 2 incompat_flags bit 0 (MAVLINK_IFLAG_SIGNED), both directions
@@ -403,15 +473,45 @@ def test_run_command_against_a_stwind_sitl_process(tmp_path, capsys):
     sitl_file, cfg_file = tmp_path / "sitl.yaml", tmp_path / "companion.yaml"
     sitl_file.write_text(yaml.safe_dump({"autopilot": {"boot": FAST_BOOT_EARLY_GPS, "guid_options": 8}}))
     cfg_file.write_text(yaml.safe_dump({"mission": {"hover": {"duration_s": 5.0}}}))
-    sitl = subprocess.Popen([sys.executable, "-m", "sitl.cli", "--connect", "udpin:127.0.0.1:0", "--lockstep",
-                             "--config", str(sitl_file), "--wind-force", "2", "--wind-dir-deg", "90"],
-                            stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
+    sitl = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "sitl.cli",
+            "--connect",
+            "udpin:127.0.0.1:0",
+            "--lockstep",
+            "--config",
+            str(sitl_file),
+            "--wind-force",
+            "2",
+            "--wind-dir-deg",
+            "90",
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.DEVNULL,
+        text=True,
+    )
     try:
         line = sitl.stdout.readline()
         assert line.startswith("stwind-sitl: ready"), line
         port = int(line.split()[-1])
-        code = main(["-q", "run", "--connect", f"udpout:127.0.0.1:{port}", "--config", str(cfg_file), "--engage", "auto",
-                     "--mission", "hover", "--log-dir", str(tmp_path / "logs")])
+        code = main(
+            [
+                "-q",
+                "run",
+                "--connect",
+                f"udpout:127.0.0.1:{port}",
+                "--config",
+                str(cfg_file),
+                "--engage",
+                "auto",
+                "--mission",
+                "hover",
+                "--log-dir",
+                str(tmp_path / "logs"),
+            ]
+        )
     finally:
         sitl.terminate()
         sitl.wait(timeout=10)

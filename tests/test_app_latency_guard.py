@@ -7,7 +7,6 @@ from __future__ import annotations
 import re
 
 import pytest
-
 from test_app_e2e import Run, test_config
 
 pytestmark = pytest.mark.slow
@@ -32,7 +31,11 @@ def test_latency_is_measured_and_a_slow_link_in_flight_lands(tmp_path):
 
     def slow_down(run):
         sup = run.flight.supervisor
-        if "baseline_s" not in marks and sup.mission_start_s is not None and sup.vehicle_time_s > sup.mission_start_s + 5.0:
+        if (
+            "baseline_s" not in marks
+            and sup.mission_start_s is not None
+            and sup.vehicle_time_s > sup.mission_start_s + 5.0
+        ):
             marks["baseline_s"] = sup.decoder.latency.median_s
             marks["slowed_at_s"] = sup.vehicle_time_s
             run.autopilot.faults.latency_s = 0.1  # each way, from now on
@@ -51,8 +54,11 @@ def test_latency_is_measured_and_a_slow_link_in_flight_lands(tmp_path):
 
 
 def test_a_slow_link_is_refused_before_engaging(tmp_path):
-    cfg = test_config(supervisor={"engage": "auto", "healthy_timeout_s": 30.0},
-                      autopilot={"faults": {"latency_s": 0.1}}, link={"latency_max_s": 0.15})
+    cfg = test_config(
+        supervisor={"engage": "auto", "healthy_timeout_s": 30.0},
+        autopilot={"faults": {"latency_s": 0.1}},
+        link={"latency_max_s": 0.15},
+    )
     run = Run(tmp_path, cfg, mission="hover", speedup=5.0, airborne=False)
     assert [s for s, _ in run.states] == ["WAITING_HEALTHY", "DONE"]
     assert not run.outcome.ok

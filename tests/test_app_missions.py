@@ -35,7 +35,9 @@ def test_builtin_missions_use_config_and_start_at_the_origin(config):
 
 def test_waypoint_file_mission(config, tmp_path):
     f = tmp_path / "square.yaml"
-    f.write_text("type: waypoints\naltitude_m: 3.5\npoints_ned: [[0, 0, 0], [4, 0, 0], [4, 3, -1]]\nspeed_m_s: 1.0\nhold_s: 2\n")
+    f.write_text(
+        "type: waypoints\naltitude_m: 3.5\npoints_ned: [[0, 0, 0], [4, 0, 0], [4, 3, -1]]\nspeed_m_s: 1.0\nhold_s: 2\n"
+    )
     m = load_mission(config, str(f))
     assert (m.name, m.kind, m.altitude_m) == ("square", "waypoints", 3.5)
     traj = m.trajectory((1.0, 1.0, -2.0), 0.0)
@@ -52,16 +54,19 @@ def test_file_overrides_a_builtin_type_partly(config, tmp_path):
     assert m.params["radius_m"] == 1.5 and m.params["period_s"] == config.mission.circle.period_s
 
 
-@pytest.mark.parametrize("text,message", [
-    ("type: spiral\n", "unknown mission type 'spiral'"),
-    ("type: circle\nradius: 2\n", "unknown key 'radius' for a circle mission"),
-    ("type: circle\nradius_m: -1\n", "radius_m must be > 0"),
-    ("type: waypoints\nspeed_m_s: 1\n", "needs points_ned"),
-    ("type: waypoints\npoints_ned: [[0, 0]]\n", r"points_ned\[0\] must be a list of 3 numbers"),
-    ("type: line\noffset_ned_m: [0, .nan, 0]\n", "must be a finite number"),
-    ("- 1\n- 2\n", "a mapping with a 'type'"),
-    ("type: [\n", "not valid YAML"),
-])
+@pytest.mark.parametrize(
+    "text,message",
+    [
+        ("type: spiral\n", "unknown mission type 'spiral'"),
+        ("type: circle\nradius: 2\n", "unknown key 'radius' for a circle mission"),
+        ("type: circle\nradius_m: -1\n", "radius_m must be > 0"),
+        ("type: waypoints\nspeed_m_s: 1\n", "needs points_ned"),
+        ("type: waypoints\npoints_ned: [[0, 0]]\n", r"points_ned\[0\] must be a list of 3 numbers"),
+        ("type: line\noffset_ned_m: [0, .nan, 0]\n", "must be a finite number"),
+        ("- 1\n- 2\n", "a mapping with a 'type'"),
+        ("type: [\n", "not valid YAML"),
+    ],
+)
 def test_bad_mission_files_are_clear_errors(config, tmp_path, text, message):
     f = tmp_path / "bad.yaml"
     f.write_text(text)
@@ -87,14 +92,38 @@ def _synthetic_flight(folder):
         t = 10.0 + 0.02 * k
         state = "TRACKING" if k < 400 else "LANDING"
         wind = min(7.0, 0.02 * k)
-        log.row({"time_s": t, "state": state, "mode": "GUIDED", "armed": 1, "commanding": 1,
-                 "x_m": 3 * math.sin(0.1 * t) + 0.01, "y_m": 3 * (1 - math.cos(0.1 * t)), "z_m": -2.0,
-                 "ref_x_m": 3 * math.sin(0.1 * t), "ref_y_m": 3 * (1 - math.cos(0.1 * t)), "ref_z_m": -2.0,
-                 "wind_fx_n": 0.1, "wind_fy_n": wind, "wind_n": math.hypot(0.1, wind), "alarm_level": 0,
-                 "true_wind_fx_n": 0.0, "true_wind_fy_n": wind, "thrust_scale": 1.1})
+        log.row(
+            {
+                "time_s": t,
+                "state": state,
+                "mode": "GUIDED",
+                "armed": 1,
+                "commanding": 1,
+                "x_m": 3 * math.sin(0.1 * t) + 0.01,
+                "y_m": 3 * (1 - math.cos(0.1 * t)),
+                "z_m": -2.0,
+                "ref_x_m": 3 * math.sin(0.1 * t),
+                "ref_y_m": 3 * (1 - math.cos(0.1 * t)),
+                "ref_z_m": -2.0,
+                "wind_fx_n": 0.1,
+                "wind_fy_n": wind,
+                "wind_n": math.hypot(0.1, wind),
+                "alarm_level": 0,
+                "true_wind_fx_n": 0.0,
+                "true_wind_fy_n": wind,
+                "thrust_scale": 1.1,
+            }
+        )
     log.event(10.0, "state", "WAITING_HEALTHY -> TRACKING: test")
-    log.write_summary({"mission": "circle", "controller": "sta-observer", "alarm_levels_n": {"warn": 5.5, "alarm": 6.5},
-                       "metrics": {"rmse_m": 0.01, "rmse_steady_m": 0.01}, "outcome": {"alarm_time_s": 18.0}})
+    log.write_summary(
+        {
+            "mission": "circle",
+            "controller": "sta-observer",
+            "alarm_levels_n": {"warn": 5.5, "alarm": 6.5},
+            "metrics": {"rmse_m": 0.01, "rmse_steady_m": 0.01},
+            "outcome": {"alarm_time_s": 18.0},
+        }
+    )
     log.close()
 
 

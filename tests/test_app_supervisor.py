@@ -5,19 +5,24 @@ from __future__ import annotations
 import math
 
 import pytest
+from app_fakes import DT, FakeVehicle, run
 
 from stwind_companion.app.mission import load_mission
 from stwind_companion.app.supervisor import FlightState, Supervisor
 from stwind_companion.config import load_config
 from stwind_companion.control import make_controller
 
-from app_fakes import DT, FakeVehicle, run
-
 
 def make(config, policy="on_guided", mission="hover", start_altitude_m=0.0, true_hover=0.36, **overrides):
     vehicle = FakeVehicle(config, true_hover=true_hover, start_altitude_m=start_altitude_m)
-    sup = Supervisor(config, vehicle, make_controller("sta-observer", config), load_mission(config, mission),
-                     hover_throttle=0.39, autopilot_angle_max_rad=math.radians(45.0))
+    sup = Supervisor(
+        config,
+        vehicle,
+        make_controller("sta-observer", config),
+        load_mission(config, mission),
+        hover_throttle=0.39,
+        autopilot_angle_max_rad=math.radians(45.0),
+    )
     sup.policy = policy
     transitions = []
     sup.state_callbacks.append(lambda old, new, why: transitions.append(new))
@@ -45,8 +50,12 @@ def config():
 def in_limits(config, sp) -> bool:
     lim = config.limits
     values = (sp.roll, sp.pitch, sp.yaw, sp.thrust_n, sp.thrust_normalized, *sp.quaternion)
-    return (all(math.isfinite(v) for v in values) and sp.tilt <= lim.angle_max_rad + 1e-9
-            and lim.thrust_min_n <= sp.thrust_n <= lim.thrust_max_n and 0.0 <= sp.thrust_normalized <= 1.0)
+    return (
+        all(math.isfinite(v) for v in values)
+        and sp.tilt <= lim.angle_max_rad + 1e-9
+        and lim.thrust_min_n <= sp.thrust_n <= lim.thrust_max_n
+        and 0.0 <= sp.thrust_normalized <= 1.0
+    )
 
 
 def test_on_guided_engages_in_the_air_holds_and_learns_thrust_scale(config):
@@ -100,8 +109,14 @@ def test_auto_engage_retries_arming_then_takes_off_and_lands_at_mission_end(conf
     vehicle.arm_refusals = 2
     steps = run(sup, vehicle, 60.0, until=lambda: sup.done)
     assert sup.done and sup.outcome.ok and sup.outcome.landed_disarmed, sup.outcome
-    assert transitions == [FlightState.WAITING_HEALTHY, FlightState.ENGAGING, FlightState.TAKEOFF, FlightState.TRACKING,
-                           FlightState.LANDING, FlightState.DONE]
+    assert transitions == [
+        FlightState.WAITING_HEALTHY,
+        FlightState.ENGAGING,
+        FlightState.TAKEOFF,
+        FlightState.TRACKING,
+        FlightState.LANDING,
+        FlightState.DONE,
+    ]
     assert [m for _, m, _ in vehicle.mode_requests] == [4, 9]
     assert sup.outcome.touchdown_time_s is not None
     # the mission flew at 2 m above the take-off point for its 30 s
@@ -206,14 +221,27 @@ def test_alarm_level_above_75_percent_of_land_capacity_is_warned():
     # fixed levels in N (the default levels are fractions of this capacity: never above it)
     config = load_config(overrides={"alarm": {"warn_force_n": 5.5, "alarm_force_n": 6.5}})
     vehicle = FakeVehicle(config)
-    Supervisor(config, vehicle, make_controller("sta", config), load_mission(config, "hover"), hover_throttle=0.39,
-               autopilot_angle_max_rad=math.radians(30.0))
+    Supervisor(
+        config,
+        vehicle,
+        make_controller("sta", config),
+        load_mission(config, "hover"),
+        hover_throttle=0.39,
+        autopilot_angle_max_rad=math.radians(30.0),
+    )
     # m g tan 30 deg = 5.9 N: the 6.5 N alarm would hand LAND a wind it cannot hold (docs/method.md#wind-alarm)
     assert [t for sev, t in vehicle.texts if sev == "WARNING"] == [
-        "wind alarm 6.5 N above 75% of the LAND capacity 5.9 N (ANGLE_MAX 30 deg)"]
+        "wind alarm 6.5 N above 75% of the LAND capacity 5.9 N (ANGLE_MAX 30 deg)"
+    ]
     quiet = FakeVehicle(config)
-    Supervisor(config, quiet, make_controller("sta", config), load_mission(config, "hover"), hover_throttle=0.39,
-               autopilot_angle_max_rad=math.radians(45.0))
+    Supervisor(
+        config,
+        quiet,
+        make_controller("sta", config),
+        load_mission(config, "hover"),
+        hover_throttle=0.39,
+        autopilot_angle_max_rad=math.radians(45.0),
+    )
     assert quiet.texts == []
 
 

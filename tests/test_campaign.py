@@ -76,19 +76,42 @@ BAD = [
     ("scenarios: [hover]\ncontrollers: [pid]\ngrid: {wind_speed: [1, 2]}\n", "grid.wind_speed", "unknown dimension"),
     ("scenarios: [hover]\ncontrollers: [pid]\ngrid: {wind_n: []}\n", "grid.wind_n", "empty sweep"),
     ("scenarios: []\ncontrollers: [pid]\n", "scenarios", "empty sweep"),
-    ("scenarios: [hover]\ncontrollers: [pid]\ngrid: {wind_n: {from: 8, to: 2, steps: 4}}\n", "grid.wind_n", "bad range"),
+    (
+        "scenarios: [hover]\ncontrollers: [pid]\ngrid: {wind_n: {from: 8, to: 2, steps: 4}}\n",
+        "grid.wind_n",
+        "bad range",
+    ),
     ("scenarios: [hover]\ncontrollers: [pid]\ngrid: {wind_n: [-1]}\n", "grid.wind_n[0]", "must lie within"),
-    ("scenarios: [hover]\ncontrollers: [pid]\nsample: {count: 4, dimensions: {mass_error: [0.2, -0.2]}}\n",
-     "sample.dimensions.mass_error", "bad range"),
-    ("scenarios: [hover]\ncontrollers: [pid]\nsample: {count: 0, dimensions: {mass_error: [0, 0.1]}}\n", "sample.count", ">= 1"),
-    ("scenarios: [hover]\ncontrollers: [pid]\nsample: {count: 2, dimensions: {}}\n", "sample.dimensions", "empty sweep"),
+    (
+        "scenarios: [hover]\ncontrollers: [pid]\nsample: {count: 4, dimensions: {mass_error: [0.2, -0.2]}}\n",
+        "sample.dimensions.mass_error",
+        "bad range",
+    ),
+    (
+        "scenarios: [hover]\ncontrollers: [pid]\nsample: {count: 0, dimensions: {mass_error: [0, 0.1]}}\n",
+        "sample.count",
+        ">= 1",
+    ),
+    (
+        "scenarios: [hover]\ncontrollers: [pid]\nsample: {count: 2, dimensions: {}}\n",
+        "sample.dimensions",
+        "empty sweep",
+    ),
     ("scenarios: [hover]\ncontrollers: [pid]\ngrid: {drop_rate: [0.1]}\n", "grid.drop_rate", "not supported"),
     ("scenarios: [hover]\ncontrollers: [pid]\ngrid: {latency_s: [0.05]}\n", "latency_s", "needs noise on"),
     ("scenarios: [paper-line]\ncontrollers: [pid]\ngrid: {gust_n: 2}\n", "gust_n", "force profile"),
     ("scenarios: [hover]\ncontrollers: [pidd]\n", "controllers[0]", "unknown controller"),
-    ("scenarios: [hover]\ncontrollers: [pid]\noverrides: {controller: {horizontal: {kq: 1}}}\n", "controller.horizontal.kq", "unknown key"),
+    (
+        "scenarios: [hover]\ncontrollers: [pid]\noverrides: {controller: {horizontal: {kq: 1}}}\n",
+        "controller.horizontal.kq",
+        "unknown key",
+    ),
     ("scenarios: [hover]\ncontrollers: [pid]\nvehicle: no-such-quad\n", "vehicle", "neither a preset"),
-    ("scenarios: [hover]\ncontrollers: [pid]\nsitl_overrides: {sim: {noise: {position_std_m: -1}}}\n", "sim.noise.position_std_m", ">= 0"),
+    (
+        "scenarios: [hover]\ncontrollers: [pid]\nsitl_overrides: {sim: {noise: {position_std_m: -1}}}\n",
+        "sim.noise.position_std_m",
+        ">= 0",
+    ),
 ]
 
 
@@ -130,7 +153,9 @@ def test_serial_table_has_every_run_and_outcome(serial_table):
     strong = by[("sta-observer", 8.0, 135.0)]
     assert strong["alarm_time_s"] is not None and 2.0 < strong["alarm_time_s"] < 2.5  # 6.5 N at 1.08 s, held 1 s
     assert strong["outcome"] == "alarm" and strong["detection_delay_s"] > 0.9 and not strong["missed_alarm"]
-    assert strong["peak_force_true_n"] == pytest.approx(8.0, abs=0.01) and strong["alarm_level_n"] == pytest.approx(6.5, abs=1e-3)
+    assert strong["peak_force_true_n"] == pytest.approx(8.0, abs=0.01) and strong["alarm_level_n"] == pytest.approx(
+        6.5, abs=1e-3
+    )
     assert all(r["wall_s"] > 0 and r["sim_s"] == pytest.approx(3.0, abs=0.03) for r in rows)
 
 
@@ -151,12 +176,43 @@ def test_separate_scheduler_and_worker_give_the_serial_table(serial_table, short
     port = _free_port()
     address = f"tcp://127.0.0.1:{port}"
     env = dict(os.environ, PYTHONUNBUFFERED="1")
-    procs = [subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_scheduler", "--host", "127.0.0.1", "--port", str(port),
-                               "--no-dashboard"], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)]
+    procs = [
+        subprocess.Popen(
+            [
+                sys.executable,
+                "-m",
+                "distributed.cli.dask_scheduler",
+                "--host",
+                "127.0.0.1",
+                "--port",
+                str(port),
+                "--no-dashboard",
+            ],
+            env=env,
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+        )
+    ]
     try:
-        procs.append(subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_worker", address, "--nthreads", "1",
-                                       "--no-nanny", "--no-dashboard", "--host", "127.0.0.1"],
-                                      env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
+        procs.append(
+            subprocess.Popen(
+                [
+                    sys.executable,
+                    "-m",
+                    "distributed.cli.dask_worker",
+                    address,
+                    "--nthreads",
+                    "1",
+                    "--no-nanny",
+                    "--no-dashboard",
+                    "--host",
+                    "127.0.0.1",
+                ],
+                env=env,
+                stdout=subprocess.DEVNULL,
+                stderr=subprocess.DEVNULL,
+            )
+        )
         from dask.distributed import Client
 
         with Client(address, timeout=60) as client:
@@ -167,7 +223,9 @@ def test_separate_scheduler_and_worker_give_the_serial_table(serial_table, short
         summary = engine.run_campaign(subset, out, scheduler=address)
         assert summary["workers"] == 1 and summary["failed"] == 0 and summary["runs"] == 12
         keys = pa.array([r["key"] for r in subset.runs])
-        serial = compared(serial_table[0]).filter(pc.is_in(pa.table({"k": serial_table[2].column("key")}).column("k"), keys))
+        serial = compared(serial_table[0]).filter(
+            pc.is_in(pa.table({"k": serial_table[2].column("key")}).column("k"), keys)
+        )
         assert compared(out).equals(serial)
     finally:
         for p in reversed(procs):
@@ -179,7 +237,9 @@ def test_separate_scheduler_and_worker_give_the_serial_table(serial_table, short
                 p.kill()
 
 
-def test_interrupt_keeps_finished_batches_and_resume_runs_only_the_rest(serial_table, short_file, tmp_path, monkeypatch):
+def test_interrupt_keeps_finished_batches_and_resume_runs_only_the_rest(
+    serial_table, short_file, tmp_path, monkeypatch
+):
     out = tmp_path / "interrupted"
     calls = []
     real = engine.run_batch
@@ -240,7 +300,9 @@ def test_report_figures_and_replays(serial_table):
     assert [Path(f).name for f in result["figures"]] == ["errors.png", "outcomes.png", "alarms.png"]
     assert all(Path(f).stat().st_size > 10_000 for f in result["figures"])
     alarms = result["alarms"]["sta-observer"]
-    assert alarms["runs"] == 12 and alarms["false_alarms"] == 0 and alarms["missed"] == 0 and len(alarms["delays_s"]) >= 1
+    assert (
+        alarms["runs"] == 12 and alarms["false_alarms"] == 0 and alarms["missed"] == 0 and len(alarms["delays_s"]) >= 1
+    )
     assert result["alarms"]["sta"]["missed"] is None  # no observer, no estimate to alarm on
     assert result["text"].count("campaign replay") == 3
     worst = result["worst"][0]
@@ -285,6 +347,10 @@ def test_knobs_reach_the_plant():
     heavy, weak = fly(mass_error=0.1), fly(hover_throttle_error=-0.1)
     for run in (heavy, weak):  # both sink at first: more weight, or less thrust than commanded
         assert np.abs(run.position_ned[:, 2] - run.reference_ned[:, 2]).max() > 5 * base_z
-    quiet, loud, late = fly(noise=True, noise_scale=0.0), fly(noise=True, noise_scale=3.0), fly(noise=True, noise_scale=0.0, latency_s=0.05)
+    quiet, loud, late = (
+        fly(noise=True, noise_scale=0.0),
+        fly(noise=True, noise_scale=3.0),
+        fly(noise=True, noise_scale=0.0, latency_s=0.05),
+    )
     err = lambda r: float(np.sqrt(np.mean(np.sum((r.position_ned - r.reference_ned)[:, :2] ** 2, axis=1))))  # noqa: E731
     assert err(loud) > 3 * err(quiet) and err(late) > err(quiet)

@@ -43,8 +43,17 @@ def test_short_study_beats_a_detuned_start(tmp_path):
     (tmp_path / "c.yaml").write_text(CAMPAIGN)
     (tmp_path / "detuned.yaml").write_text(DETUNED)
     (tmp_path / "companion.yaml").write_text("vehicle: {mass_kg: 1.05}\n")
-    result = tune.tune("paper-quad", tmp_path / "c.yaml", tmp_path / "out", config=tmp_path / "companion.yaml", trials=6,
-                       start=tmp_path / "detuned.yaml", metric="rmse_xy", seed=3, workers=2)
+    result = tune.tune(
+        "paper-quad",
+        tmp_path / "c.yaml",
+        tmp_path / "out",
+        config=tmp_path / "companion.yaml",
+        trials=6,
+        start=tmp_path / "detuned.yaml",
+        metric="rmse_xy",
+        seed=3,
+        workers=2,
+    )
     assert result["workers"] == 2 and len(result["trials"]) == 6
     assert result["trials"][0]["params"]["horizontal.kp"] == pytest.approx(0.6)  # trial 0 is the start
     assert result["trials"][0]["score"] == pytest.approx(result["start_score"], rel=1e-3)  # L-derived observer gains

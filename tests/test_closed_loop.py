@@ -56,8 +56,8 @@ def test_paper_gains_observer_is_too_slow_for_the_5n_ramp():
     run_p, m_p = metrics("sta-observer", "paper-circle", 5.0, cfg=paper)
     run_d, m_d = metrics("sta-observer", "paper-circle", 5.0)
     at = lambda run, t: run.force_estimate_n[np.searchsorted(run.time_s, t), 1]  # noqa: E731
-    assert at(run_d, 9.0) > 4.75          # tuned: within 5 % two seconds after full wind
-    assert at(run_p, 9.0) < 4.0           # paper: still far below the 5 N
+    assert at(run_d, 9.0) > 4.75  # tuned: within 5 % two seconds after full wind
+    assert at(run_p, 9.0) < 4.0  # paper: still far below the 5 N
     assert m_p.mse_y > 5 * m_d.mse_y
 
 

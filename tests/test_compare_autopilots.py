@@ -52,10 +52,15 @@ def test_wind_ramp_alarm_within_30_percent_of_the_real_firmware(comparison, figu
 
 def test_table_shows_both_autopilots_and_their_ratio():
     figures = [key for key, _, _, _ in compare.FIGURES]
-    results = {"winds": {"5": {
-        "fake": {key: 1.0 for key in figures} | {"touchdown_to_disarm_s": None},
-        "real": {key: 2.0 for key in figures},
-    }}, "ramp": {"fake": {"alarm_delay_s": 1.1}, "real": {"alarm_delay_s": 1.0}}}
+    results = {
+        "winds": {
+            "5": {
+                "fake": {key: 1.0 for key in figures} | {"touchdown_to_disarm_s": None},
+                "real": {key: 2.0 for key in figures},
+            }
+        },
+        "ramp": {"fake": {"alarm_delay_s": 1.1}, "real": {"alarm_delay_s": 1.0}},
+    }
     compare._add_ratios(results["winds"]["5"])
     compare._add_ratios(results["ramp"])
     table = compare.format_table(results)

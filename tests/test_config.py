@@ -15,7 +15,10 @@ def test_defaults_load_with_paper_vehicle():
     cfg = load_config()
     assert cfg.vehicle.mass_kg == 1.05
     assert cfg.vehicle.max_thrust_n == pytest.approx(21.0, abs=1e-3)
-    assert (cfg.limits.thrust_min_n, cfg.limits.thrust_max_n) == (pytest.approx(1.0, abs=1e-5), pytest.approx(18.9, abs=1e-4))
+    assert (cfg.limits.thrust_min_n, cfg.limits.thrust_max_n) == (
+        pytest.approx(1.0, abs=1e-5),
+        pytest.approx(18.9, abs=1e-4),
+    )
     assert cfg.controller.observer.deadband_n == 0.05
     assert cfg.controller.adaptive_sta.z.lambda_ == 5.0
 
@@ -54,7 +57,11 @@ def test_paper_file_loads():
         ("alarm:\n  alarm_fraction: 1.0\n", "alarm.alarm_fraction", "must be < 1"),
         ("alarm:\n  warn_fraction: 0\n", "alarm.warn_fraction", "must be > 0"),
         ("limits:\n  thrust_max_n: 50\n", "limits.thrust_max_n", "exceeds"),
-        ("limits:\n  thrust_max_fraction_of_max_thrust: 1.5\n", "limits.thrust_max_fraction_of_max_thrust", "must be < 1"),
+        (
+            "limits:\n  thrust_max_fraction_of_max_thrust: 1.5\n",
+            "limits.thrust_max_fraction_of_max_thrust",
+            "must be < 1",
+        ),
         ("limits:\n  thrust_min_fraction_of_weight: -0.1\n", "limits.thrust_min_fraction_of_weight", "must be > 0"),
         ("vehicle:\n  mass_kg: 0\n", "vehicle.mass_kg", "must be > 0"),
         ("vehicle:\n  mass_kg: -2\n", "vehicle.mass_kg", "must be > 0"),
@@ -116,24 +123,34 @@ def test_a_profile_of_only_the_mass_scales_thrust_limits_and_alarm_levels(tmp_pa
     weight = 3.0 * GRAVITY_M_S2
     assert cfg.vehicle.max_thrust_n == pytest.approx(2.03943 * weight)
     assert cfg.limits.thrust_min_n == pytest.approx(0.097116 * weight)
-    assert cfg.limits.thrust_max_n == pytest.approx(0.9 * 2.03943 * weight)   # 54.0 N
-    alarm = WindAlarm.from_config(cfg, math.radians(30.0))                     # stock ANGLE_MAX
+    assert cfg.limits.thrust_max_n == pytest.approx(0.9 * 2.03943 * weight)  # 54.0 N
+    alarm = WindAlarm.from_config(cfg, math.radians(30.0))  # stock ANGLE_MAX
     capacity = weight * math.tan(math.radians(30.0))
-    assert (alarm.warn_force_n / capacity, alarm.alarm_force_n / capacity) == (pytest.approx(0.534137), pytest.approx(0.631253))
+    assert (alarm.warn_force_n / capacity, alarm.alarm_force_n / capacity) == (
+        pytest.approx(0.534137),
+        pytest.approx(0.631253),
+    )
 
 
 def test_paper_vehicle_keeps_its_alarm_levels_at_45_deg():
     """The paper's scenarios fly ANGLE_MAX 45 deg: the fractions give their 5.5 N / 6.5 N."""
     alarm = WindAlarm.from_config(load_config(), math.radians(45.0))
     assert (alarm.warn_force_n, alarm.alarm_force_n) == (pytest.approx(5.5, abs=1e-5), pytest.approx(6.5, abs=1e-5))
-    unread = WindAlarm.from_config(load_config(), None)    # ANGLE_MAX not reported: ArduCopter's 30 deg
+    unread = WindAlarm.from_config(load_config(), None)  # ANGLE_MAX not reported: ArduCopter's 30 deg
     assert unread.alarm_force_n == pytest.approx(0.631253 * 1.05 * GRAVITY_M_S2 * math.tan(math.radians(30.0)))
 
 
 def test_old_absolute_newton_keys_still_override(tmp_path):
     f = tmp_path / "old.yaml"
-    f.write_text(yaml.safe_dump({"vehicle": {"mass_kg": 3.0}, "limits": {"thrust_min_n": 2.0, "thrust_max_n": 54.0},
-                                 "alarm": {"warn_force_n": 11.0, "alarm_force_n": 13.0}}))
+    f.write_text(
+        yaml.safe_dump(
+            {
+                "vehicle": {"mass_kg": 3.0},
+                "limits": {"thrust_min_n": 2.0, "thrust_max_n": 54.0},
+                "alarm": {"warn_force_n": 11.0, "alarm_force_n": 13.0},
+            }
+        )
+    )
     cfg = load_config(f)
     assert (cfg.limits.thrust_min_n, cfg.limits.thrust_max_n) == (2.0, 54.0)
     alarm = WindAlarm.from_config(cfg, math.radians(45.0))
@@ -150,20 +167,39 @@ def test_max_thrust_overrides_thrust_to_weight(tmp_path):
 
 def test_the_shipped_config_holds_only_the_companions_sections():
     text = yaml.safe_load((config_dir() / "default.yaml").read_text())
-    assert set(text) == {"vehicle", "controller", "limits", "thrust_scale", "alarm", "mavlink", "link", "supervisor",
-                         "mission", "logging", "service", "replay"}
+    assert set(text) == {
+        "vehicle",
+        "controller",
+        "limits",
+        "thrust_scale",
+        "alarm",
+        "mavlink",
+        "link",
+        "supervisor",
+        "mission",
+        "logging",
+        "service",
+        "replay",
+    }
     assert set(text["vehicle"]) == {"mass_kg", "max_thrust_n", "thrust_to_weight"}
 
 
 def test_sitl_config_is_its_own_and_names_file_and_key(tmp_path):
     cfg = load_sitl_config()
     assert cfg.vehicle.inertia_kg_m2 == (3.47e-2, 3.47e-2, 5.31e-2)
-    assert cfg.autopilot.angle_max_deg == 30.0 and cfg.autopilot.mot_thst_hover == 0.35 and cfg.autopilot.mot_hover_learn == 2
+    assert (
+        cfg.autopilot.angle_max_deg == 30.0
+        and cfg.autopilot.mot_thst_hover == 0.35
+        and cfg.autopilot.mot_hover_learn == 2
+    )
     f = tmp_path / "plant.yaml"
-    for text, key in (("vehicle:\n  frame: hexa\n", "vehicle.frame"), ("controller: {}\n", "controller"),
-                      ("vehicle:\n  max_rotor_speed_rad_s: 300\n", "vehicle.max_rotor_speed_rad_s"),
-                      ("sim:\n  telemetry_rate_hz: 1000\n", "sim.telemetry_rate_hz"),
-                      ("autopilot:\n  loop_rate_hz: 300\n", "autopilot.loop_rate_hz")):
+    for text, key in (
+        ("vehicle:\n  frame: hexa\n", "vehicle.frame"),
+        ("controller: {}\n", "controller"),
+        ("vehicle:\n  max_rotor_speed_rad_s: 300\n", "vehicle.max_rotor_speed_rad_s"),
+        ("sim:\n  telemetry_rate_hz: 1000\n", "sim.telemetry_rate_hz"),
+        ("autopilot:\n  loop_rate_hz: 300\n", "autopilot.loop_rate_hz"),
+    ):
         f.write_text(text)
         with pytest.raises(ConfigError) as err:
             load_sitl_config(f)
@@ -183,8 +219,10 @@ def test_sitl_does_not_import_the_companions_config():
     import subprocess
     import sys
 
-    code = ("import sys, sitl.server, sitl.cli, sitl.plant.quadrotor; "
-            "assert 'stwind_companion.config' not in sys.modules, sorted(m for m in sys.modules if m.startswith('stwind'))")
+    code = (
+        "import sys, sitl.server, sitl.cli, sitl.plant.quadrotor; "
+        "assert 'stwind_companion.config' not in sys.modules, sorted(m for m in sys.modules if m.startswith('stwind'))"
+    )
     assert subprocess.run([sys.executable, "-c", code], capture_output=True, text=True).returncode == 0
 
 
@@ -194,7 +232,11 @@ def test_sim_and_demo_compose_the_two_configs(tmp_path, caplog):
 
     companion, plant = demo_configs()
     assert companion.vehicle.mass_kg == plant.vehicle.mass_kg == 1.05
-    assert (plant.autopilot.angle_max_deg, plant.autopilot.mot_thst_hover, plant.autopilot.mot_hover_learn) == (45.0, 0.54, 0)
+    assert (plant.autopilot.angle_max_deg, plant.autopilot.mot_thst_hover, plant.autopilot.mot_hover_learn) == (
+        45.0,
+        0.54,
+        0,
+    )
     heavy = load_plant("sitl-plus-3kg")
     assert heavy.vehicle.mass_kg == 3.0 and heavy.autopilot.mot_thst_hover == 0.39
     # the demo's winds keep their place between the capacity-relative levels on any vehicle

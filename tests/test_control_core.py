@@ -3,7 +3,8 @@
 import math
 
 import pytest
-from hypothesis import given, settings, strategies as st
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from stwind_companion.config import CONTROLLER_NAMES, load_config
 from stwind_companion.control import (

@@ -33,7 +33,9 @@ def test_first_command_after_engage_is_what_the_vehicle_flies(name):
     assert (cmd.roll, cmd.pitch, cmd.yaw) == pytest.approx((state.roll, state.pitch, state.yaw), abs=1e-9)
     if ctl.observer is not None:  # the wind that balances the tilt: F = -m a_thr
         a_thr = thrust_acceleration_xy(14.0, cfg.vehicle.mass_kg, state.roll, state.pitch, state.yaw)
-        assert ctl.wind_force_estimate_n == pytest.approx((-cfg.vehicle.mass_kg * a_thr[0], -cfg.vehicle.mass_kg * a_thr[1]), rel=1e-6)
+        assert ctl.wind_force_estimate_n == pytest.approx(
+            (-cfg.vehicle.mass_kg * a_thr[0], -cfg.vehicle.mass_kg * a_thr[1]), rel=1e-6
+        )
 
 
 def test_engage_takes_a_known_wind_estimate():

@@ -70,8 +70,9 @@ def anchors(markdown: str) -> set[str]:
 def _scanned_files():
     for root, dirs, files in os.walk(REPO):
         here = Path(root)
-        dirs[:] = sorted(d for d in dirs if d not in SKIP_DIRS and not d.endswith(".egg-info")
-                         and here / d not in SKIP_PATHS)
+        dirs[:] = sorted(
+            d for d in dirs if d not in SKIP_DIRS and not d.endswith(".egg-info") and here / d not in SKIP_PATHS
+        )
         for name in sorted(files):
             if Path(name).suffix in SUFFIXES:
                 yield here / name
@@ -115,14 +116,44 @@ def test_every_docs_citation_resolves():
     assert not broken, "\n".join(broken)
 
 
-@pytest.mark.parametrize("doc, headings", [
-    ("method", ["Frames and units", "Plant", "Altitude law", "Horizontal law", "Observer", "Tilt limit",
-                "Thrust mapping", "Baselines", "Engagement", "Latency", "Wind alarm", "Scenarios and metrics"]),
-    ("arducopter", ["SET_ATTITUDE_TARGET", "Guided timeout", "Modes and mode changes", "Arming and take-off",
-                    "LAND and the land detector", "Telemetry and streams", "Parameters", "Signing",
-                    "Attitude and position controllers", "SITL physics and wind"]),
-    ("architecture", ["Packages", "Data flow", "Tests", "Extension points"]),
-])
+@pytest.mark.parametrize(
+    "doc, headings",
+    [
+        (
+            "method",
+            [
+                "Frames and units",
+                "Plant",
+                "Altitude law",
+                "Horizontal law",
+                "Observer",
+                "Tilt limit",
+                "Thrust mapping",
+                "Baselines",
+                "Engagement",
+                "Latency",
+                "Wind alarm",
+                "Scenarios and metrics",
+            ],
+        ),
+        (
+            "arducopter",
+            [
+                "SET_ATTITUDE_TARGET",
+                "Guided timeout",
+                "Modes and mode changes",
+                "Arming and take-off",
+                "LAND and the land detector",
+                "Telemetry and streams",
+                "Parameters",
+                "Signing",
+                "Attitude and position controllers",
+                "SITL physics and wind",
+            ],
+        ),
+        ("architecture", ["Packages", "Data flow", "Tests", "Extension points"]),
+    ],
+)
 def test_design_documents_have_their_sections(doc, headings):
     """The sections other documents and the code may cite are there, as level-2 headings."""
     text = (DOCS / f"{doc}.md").read_text(encoding="utf-8")
@@ -146,7 +177,8 @@ def test_relative_links_between_documents_resolve():
 
 def test_no_pointer_outside_the_repository():
     """The repository stands on its own: no line cites a document it does not hold."""
-    assert OUTSIDE_POINTER.search("see SP" "EC 4.2") and not OUTSIDE_POINTER.search("docs/method.md#observer")
+    outside = "see " + "S" + "PEC 4.2"  # spelt in two pieces so this line is not itself a finding
+    assert OUTSIDE_POINTER.search(outside) and not OUTSIDE_POINTER.search("docs/method.md#observer")
     found = []
     for path in _scanned_files():
         try:

@@ -15,13 +15,13 @@ import re
 
 import numpy as np
 import pytest
-from pymavlink import mavutil
-
 from both_autopilots import AUTOPILOTS, autopilot
 from mavlink_relay import MavlinkRelay
+from pymavlink import mavutil
 from real_sitl_harness import COMPANION_3KG, ground_station, start_companion, write_config
-from stwind_companion.config import load_config
 from test_real_sitl_faults import ALARM_3KG, WIND_M_S, Watch, window, xy_error
+
+from stwind_companion.config import load_config
 
 LATENCY_STEPS_S = (0.05, 0.10, 0.20)
 """Round-trip latency the relay adds (half each way), one step per STEP_S of the circle."""
@@ -49,8 +49,10 @@ def test_latency_50_100_200_ms_flies_without_a_limit_cycle(kind, request, tmp_pa
     (its last 20 s, one circle period) inside its bound."""
     duration_s = STEP_S * len(LATENCY_STEPS_S)
     config = write_config(tmp_path, COMPANION_3KG, ALARM_3KG, {"mission": {"circle": {"duration_s": duration_s}}})
-    with autopilot(kind, request, tmp_path, WIND_M_S, SPEEDUP) as ap, \
-            MavlinkRelay(("127.0.0.1", ap.port(0)), delay_s=LATENCY_STEPS_S[0] / 2) as relay:
+    with (
+        autopilot(kind, request, tmp_path, WIND_M_S, SPEEDUP) as ap,
+        MavlinkRelay(("127.0.0.1", ap.port(0)), delay_s=LATENCY_STEPS_S[0] / 2) as relay,
+    ):
         run = start_companion(tmp_path, relay.url, config, "--engage", "auto", "--mission", "circle", speedup=SPEEDUP)
         try:
             watch = Watch(ground_station(ap, serial=1), run)
@@ -71,10 +73,15 @@ def test_latency_50_100_200_ms_flies_without_a_limit_cycle(kind, request, tmp_pa
     t0 = c["time_s"][c["state"] == "TRACKING"][0]
     assert abs(t0 - steps_at[0]) < 1.0, (t0, steps_at)
     thrust = c["cmd_thrust_n"][window(c, t0, t0 + duration_s)]
-    assert thrust.min() > limits.thrust_min_n + 1.0 and thrust.max() < limits.thrust_max_n - 1.0, (thrust.min(), thrust.max())
+    assert thrust.min() > limits.thrust_min_n + 1.0 and thrust.max() < limits.thrust_max_n - 1.0, (
+        thrust.min(),
+        thrust.max(),
+    )
     err = xy_error(c)
     ends = [*steps_at[1:], t0 + duration_s]
-    steady = [float(np.sqrt(np.mean(err[window(c, start + STEADY_FROM_S, end)] ** 2))) for start, end in zip(steps_at, ends)]
+    steady = [
+        float(np.sqrt(np.mean(err[window(c, start + STEADY_FROM_S, end)] ** 2))) for start, end in zip(steps_at, ends)
+    ]
     assert all(s <= bound for s, bound in zip(steady, STEADY_BOUND_M)), steady
     assert run.summary["outcome"].startswith("landed"), run.summary
     assert not [e for e in run.events() if "latency" in e["text"]], "landed for latency"
@@ -89,10 +96,13 @@ def test_latency_400_ms_is_refused_before_engaging(request, tmp_path, kind="real
 
     # the EKF is healthy at ~42 s of vehicle time; from then on only the latency stands in the way
     config = write_config(tmp_path, COMPANION_3KG, ALARM_3KG, {"supervisor": {"healthy_timeout_s": 50.0}})
-    with autopilot(kind, request, tmp_path, WIND_M_S, REAL_SITL_SPEEDUP) as ap, \
-            MavlinkRelay(("127.0.0.1", ap.port(0)), delay_s=0.2) as relay:
-        run = start_companion(tmp_path, relay.url, config, "--engage", "auto", "--mission", "circle",
-                              speedup=REAL_SITL_SPEEDUP)
+    with (
+        autopilot(kind, request, tmp_path, WIND_M_S, REAL_SITL_SPEEDUP) as ap,
+        MavlinkRelay(("127.0.0.1", ap.port(0)), delay_s=0.2) as relay,
+    ):
+        run = start_companion(
+            tmp_path, relay.url, config, "--engage", "auto", "--mission", "circle", speedup=REAL_SITL_SPEEDUP
+        )
         try:
             assert run.wait(timeout_s=120.0) != 0, run.output[-2000:]
         finally:

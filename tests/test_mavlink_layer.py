@@ -7,18 +7,26 @@ import os
 import time
 
 import pytest
+from mavlink_peer import Peer, free_udp_port
 
 from stwind_companion.config import load_config
 from stwind_companion.control import AttitudeThrustCommand, ThrustMapping
 from stwind_companion.frames import GRAVITY_M_S2, euler_from_quaternion
 from stwind_companion.mavlink import (
-    CommandFailed, EngageRefused, LinkError, SetpointEncoder, TxStatus, VehicleLink, load_signing_key, parse_url,
+    CommandFailed,
+    EngageRefused,
+    LinkError,
+    SetpointEncoder,
+    TxStatus,
+    VehicleLink,
+    load_signing_key,
+    parse_url,
 )
 from stwind_companion.mavlink.commands import SetMode, run_blocking
 
-from mavlink_peer import Peer, free_udp_port
-
-FAST = {"mavlink": {"command_timeout_s": 0.2, "command_retries": 2, "mode_confirm_timeout_s": 0.3, "param_timeout_s": 0.2}}
+FAST = {
+    "mavlink": {"command_timeout_s": 0.2, "command_retries": 2, "mode_confirm_timeout_s": 0.3, "param_timeout_s": 0.2}
+}
 
 
 @pytest.fixture
@@ -193,7 +201,9 @@ def test_params_read_unknown_and_set(connect):
 def test_guid_options_without_bit3_refuses_or_sets(connect):
     vehicle, peer = connect(params={"GUID_OPTIONS": 0.0, "ATC_ANGLE_MAX": 30.0})
     vehicle.wait_heartbeat(2.0)
-    with pytest.raises(EngageRefused, match=r"GUID_OPTIONS is 0: without bit 3 \(value 8\).*climb rate.*set GUID_OPTIONS to 8"):
+    with pytest.raises(
+        EngageRefused, match=r"GUID_OPTIONS is 0: without bit 3 \(value 8\).*climb rate.*set GUID_OPTIONS to 8"
+    ):
         vehicle.check_guid_options(False)
     assert peer.params["GUID_OPTIONS"] == 0.0
     assert vehicle.check_guid_options(True) == 8

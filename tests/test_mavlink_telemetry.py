@@ -10,7 +10,9 @@ from stwind_companion.mavlink import TelemetryChecks, TelemetryDecoder
 from stwind_companion.mavlink.link import mavutil
 
 mav = mavutil.mavlink
-CHECKS = TelemetryChecks(max_attitude_age_s=0.1, max_position_jump_m=2.0, max_velocity_m_s=30.0, position_reset_samples=5)
+CHECKS = TelemetryChecks(
+    max_attitude_age_s=0.1, max_position_jump_m=2.0, max_velocity_m_s=30.0, position_reset_samples=5
+)
 
 
 def att(t_ms, roll=0.0, pitch=0.0, yaw=0.0):
@@ -31,7 +33,9 @@ def feed(decoder, msgs):
 
 def test_sample_uses_newest_attitude_and_time_boot_ms():
     d = TelemetryDecoder(CHECKS)
-    out = feed(d, [att(1000, 0.1), lpn(1000, 1.0, 2.0, -3.0, 0.5), att(1020, 0.2, -0.1, 1.5), lpn(1020, 1.01, 2.0, -3.0, 0.5)])
+    out = feed(
+        d, [att(1000, 0.1), lpn(1000, 1.0, 2.0, -3.0, 0.5), att(1020, 0.2, -0.1, 1.5), lpn(1020, 1.01, 2.0, -3.0, 0.5)]
+    )
     assert len(out) == 2
     s = out[1]
     assert s.state.time_s == pytest.approx(1.02) and s.dt_s == pytest.approx(0.02)

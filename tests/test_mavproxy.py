@@ -18,10 +18,9 @@ import sys
 
 import pytest
 from pymavlink.mavftp import MAVFTP
-
 from sitl_client import Client, fast_config, mavlink
-from sitl.server import FakeAutopilot
-from sitl.server import ftp
+
+from sitl.server import FakeAutopilot, ftp
 
 SESSION = 7
 OTHER_SESSION = 8
@@ -39,7 +38,16 @@ class RawFtp:
     def __init__(self, client: Client):
         self.client = client
 
-    def request(self, seq: int, session: int, opcode: int, size: int = 0, offset: int = 0, data: bytes = b"", burst: bool = False) -> list[dict]:
+    def request(
+        self,
+        seq: int,
+        session: int,
+        opcode: int,
+        size: int = 0,
+        offset: int = 0,
+        data: bytes = b"",
+        burst: bool = False,
+    ) -> list[dict]:
         """Send one request; its reply, or for a burst every reply up to the closing NACK."""
         head = ftp.HEADER.pack(seq, session, opcode, size, 0, 0, offset)
         self.client.mav.file_transfer_protocol_send(0, 1, 1, list((head + data).ljust(ftp.PAYLOAD_LEN, b"\x00")))
@@ -63,16 +71,27 @@ class RawFtp:
 def _parse(msg) -> dict:
     payload = bytes(msg.payload)
     seq, session, opcode, size, req_opcode, burst, offset = ftp.HEADER.unpack_from(payload)
-    data = payload[ftp.HEADER.size:ftp.HEADER.size + size]
-    return {"seq": seq, "session": session, "opcode": opcode, "size": size, "req_opcode": req_opcode, "burst": burst,
-            "offset": offset, "data": data, "target": (msg.target_system, msg.target_component)}
+    data = payload[ftp.HEADER.size : ftp.HEADER.size + size]
+    return {
+        "seq": seq,
+        "session": session,
+        "opcode": opcode,
+        "size": size,
+        "req_opcode": req_opcode,
+        "burst": burst,
+        "offset": offset,
+        "data": data,
+        "target": (msg.target_system, msg.target_component),
+    }
 
 
 def _nack(reply: dict) -> tuple[int, ...] | None:
     return tuple(reply["data"]) if reply["opcode"] == ftp.OP_NACK else None
 
 
-def download_params(raw: RawFtp, seq: int, session: int, name: str, block: int = ftp.DATA_LEN) -> tuple[bytes, list[dict]]:
+def download_params(
+    raw: RawFtp, seq: int, session: int, name: str, block: int = ftp.DATA_LEN
+) -> tuple[bytes, list[dict]]:
     """OpenFileRO + one BurstReadFile: the file's bytes and the burst's replies (asserted
     as ArduPilot sends them)."""
     opened = raw.open(seq, session, name)
@@ -159,7 +178,9 @@ def test_fake_serves_the_parameter_file_over_mavftp():
     assert names == fa.firmware.params.names()
     values = {name.decode(): (value, ptype) for name, value, ptype in pdata.params}
     assert values["ANGLE_MAX"] == (fa.firmware.params.get("ANGLE_MAX"), 2)  # INT16, in cdeg
-    assert values["GUID_TIMEOUT"][1] == 4 and values["GUID_TIMEOUT"][0] == pytest.approx(fa.firmware.params.get("GUID_TIMEOUT"))
+    assert values["GUID_TIMEOUT"][1] == 4 and values["GUID_TIMEOUT"][0] == pytest.approx(
+        fa.firmware.params.get("GUID_TIMEOUT")
+    )
 
 
 def test_fake_parameter_file_values_and_defaults():
@@ -301,7 +322,9 @@ class MavProxySession:
             return index, self.proc.match, self.observer.now_s
         self._log.flush()
         tail = (self.cwd / "mavproxy.log").read_text(errors="replace")[-3000:]
-        raise AssertionError(f"MAVProxy never printed {patterns!r} in {timeout_s} s of vehicle time; it printed:\n{tail}")
+        raise AssertionError(
+            f"MAVProxy never printed {patterns!r} in {timeout_s} s of vehicle time; it printed:\n{tail}"
+        )
 
     def command(self, line: str, patterns, timeout_s: float = 10.0):
         self.proc.sendline(line)
@@ -338,7 +361,9 @@ def mavproxy_session(session: MavProxySession) -> dict:
     armed_at = None
     deadline = obs.now_s + 60.0
     while armed_at is None and obs.now_s < deadline:
-        index, _, t = session.command("arm throttle", [r"(?<!DIS)ARMED", r"COMPONENT_ARM_DISARM: (FAILED|DENIED|TEMPORARILY_REJECTED)"])
+        index, _, t = session.command(
+            "arm throttle", [r"(?<!DIS)ARMED", r"COMPONENT_ARM_DISARM: (FAILED|DENIED|TEMPORARILY_REJECTED)"]
+        )
         if index == 0:
             armed_at = t
         else:

@@ -14,8 +14,8 @@ import random
 import socket
 
 import pytest
-
 from sitl_client import Client, fast_config, mavlink
+
 from sitl.server import FakeAutopilot, links
 
 NOISE_BYTES = 3 * 2**20
@@ -87,10 +87,18 @@ def _flood_and_ask(link: FloodedLink) -> dict:
     before = link.now_s()
     link.write_raw(_noise())
     flood_s = link.now_s() - before
-    param_s = link.ask(lambda: c.mav.param_request_read_send(1, 1, b"GUID_TIMEOUT", -1), "PARAM_VALUE",
-                       lambda m: m.param_id == "GUID_TIMEOUT")
-    command_s = link.ask(lambda: c.mav.command_long_send(1, 1, mavlink.MAV_CMD_REQUEST_MESSAGE, 0, mavlink.MAVLINK_MSG_ID_AUTOPILOT_VERSION, 0, 0, 0, 0, 0, 0),
-                         "COMMAND_ACK", lambda m: m.command == mavlink.MAV_CMD_REQUEST_MESSAGE and m.result == mavlink.MAV_RESULT_ACCEPTED)
+    param_s = link.ask(
+        lambda: c.mav.param_request_read_send(1, 1, b"GUID_TIMEOUT", -1),
+        "PARAM_VALUE",
+        lambda m: m.param_id == "GUID_TIMEOUT",
+    )
+    command_s = link.ask(
+        lambda: c.mav.command_long_send(
+            1, 1, mavlink.MAV_CMD_REQUEST_MESSAGE, 0, mavlink.MAVLINK_MSG_ID_AUTOPILOT_VERSION, 0, 0, 0, 0, 0, 0
+        ),
+        "COMMAND_ACK",
+        lambda m: m.command == mavlink.MAV_CMD_REQUEST_MESSAGE and m.result == mavlink.MAV_RESULT_ACCEPTED,
+    )
     return {"flood_s": flood_s, "param_s": param_s, "command_s": command_s}
 
 
@@ -129,11 +137,15 @@ def test_fake_receive_buffer_is_bounded_and_drops_the_oldest():
     stays within RX_BUFFER_BYTES, the oldest bytes go (counted), and the newest request,
     behind the flood, is still answered once its latency is over."""
     peak = []
-    with FakeAutopilot(fast_config(), ["tcpin:127.0.0.1:0"], speedup=5.0, on_step=lambda s: peak.append(s.links[0].buffered_in_bytes)) as fa:
+    with FakeAutopilot(
+        fast_config(), ["tcpin:127.0.0.1:0"], speedup=5.0, on_step=lambda s: peak.append(s.links[0].buffered_in_bytes)
+    ) as fa:
         client = Client(f"tcp:127.0.0.1:{fa.port}")
         assert client.recv("HEARTBEAT", 10.0) is not None
         fa.call(lambda: setattr(fa.faults, "latency_s", 1.0))
-        heartbeat = client.mav.heartbeat_encode(mavlink.MAV_TYPE_GCS, mavlink.MAV_AUTOPILOT_INVALID, 0, 0, 0).pack(client.mav)
+        heartbeat = client.mav.heartbeat_encode(mavlink.MAV_TYPE_GCS, mavlink.MAV_AUTOPILOT_INVALID, 0, 0, 0).pack(
+            client.mav
+        )
         flood = heartbeat * (NOISE_BYTES // len(heartbeat))
         write_raw(client, flood)
         asked = fa.firmware.time_boot_s

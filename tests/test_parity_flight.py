@@ -175,7 +175,8 @@ class Flight:
             if self.t - last[0] >= 0.5:
                 last[0] = self.t
                 self.c.mav.set_position_target_local_ned_send(
-                    0, 1, 1, mavlink.MAV_FRAME_LOCAL_NED, POSITION_ONLY, north_m, 0.0, down_m, 0, 0, 0, 0, 0, 0, 0, 0)
+                    0, 1, 1, mavlink.MAV_FRAME_LOCAL_NED, POSITION_ONLY, north_m, 0.0, down_m, 0, 0, 0, 0, 0, 0, 0, 0
+                )
 
         self.run_for(duration_s, on_sample=answer)
 
@@ -187,7 +188,8 @@ class Flight:
             if self.t - last[0] >= 0.1:
                 last[0] = self.t
                 self.c.mav.set_position_target_local_ned_send(
-                    0, 1, 1, mavlink.MAV_FRAME_LOCAL_NED, VELOCITY_ONLY, 0, 0, 0, 0.0, east_m_s, 0.0, 0, 0, 0, 0, 0)
+                    0, 1, 1, mavlink.MAV_FRAME_LOCAL_NED, VELOCITY_ONLY, 0, 0, 0, 0.0, east_m_s, 0.0, 0, 0, 0, 0, 0
+                )
 
         self.run_for(duration_s, on_sample=answer)
 
@@ -255,9 +257,9 @@ def fly(client: Client, hover_guess: float, ready_text: str = "EKF3 IMU0 is usin
 # --- the parity tests -------------------------------------------------------------------------
 
 import pytest  # noqa: E402
+from sitl_client import FAST_BOOT  # noqa: E402
 
 from sitl.ardupilot import ArduCopterSitl  # noqa: E402
-from sitl_client import FAST_BOOT  # noqa: E402
 from sitl.config import load_sitl_config  # noqa: E402
 
 FAKE_SPEEDUP = 10.0
@@ -280,8 +282,12 @@ def record(request, tmp_path_factory):
             return fly(Client(fa.ports[0]), HOVER_GUESS["fake"])
     request.getfixturevalue("real_sitl_netns")
     binary = request.getfixturevalue("arducopter_binary")
-    sitl = ArduCopterSitl(binary, tmp_path_factory.mktemp("parity"), {"GUID_OPTIONS": 8, "SIM_WIND_DIR": 270, "SIM_WIND_T": 1},
-                          speedup=REAL_SPEEDUP).start()
+    sitl = ArduCopterSitl(
+        binary,
+        tmp_path_factory.mktemp("parity"),
+        {"GUID_OPTIONS": 8, "SIM_WIND_DIR": 270, "SIM_WIND_T": 1},
+        speedup=REAL_SPEEDUP,
+    ).start()
     try:
         return fly(Client(sitl.url(0)), HOVER_GUESS["real"])
     finally:
@@ -350,7 +356,9 @@ def test_land_detector_in_wind(record):
             assert disarmed and disarmed[0] - touchdown < 4.0, name
         else:
             assert not disarmed and states[-1][0] - touchdown > 8.0, name
-            assert all(s != mavlink.MAV_LANDED_STATE_ON_GROUND for _, s in record.phase("landed_state", name, after_s=1.0))
+            assert all(
+                s != mavlink.MAV_LANDED_STATE_ON_GROUND for _, s in record.phase("landed_state", name, after_s=1.0)
+            )
 
 
 def test_gps_glitch_rejected_then_reset_to(record):

@@ -18,11 +18,11 @@ import time
 from dataclasses import dataclass
 
 import pytest
+from sitl_client import Client, mavlink
 
 from sitl.ardupilot import ArduCopterSitl
-from sitl.server import FakeAutopilot
-from sitl_client import Client, mavlink
 from sitl.config import load_sitl_config
+from sitl.server import FakeAutopilot
 
 FAKE_SPEEDUP = 10.0
 REAL_PARAMS = {"MOT_THST_HOVER": 0.35}
@@ -39,22 +39,32 @@ STREAMED_UNASKED = {"HEARTBEAT", "STATUSTEXT", "TIMESYNC", "PARAM_VALUE", "GPS_G
 # everything the real firmware sends in it (ArduCopter/GCS_MAVLink_Copter.cpp, measured).
 STREAM_GROUPS = {
     mavlink.MAV_DATA_STREAM_RAW_SENSORS: (
-        {"RAW_IMU", "SCALED_PRESSURE"}, {"SCALED_IMU2", "SCALED_IMU3", "SCALED_PRESSURE2"}),
+        {"RAW_IMU", "SCALED_PRESSURE"},
+        {"SCALED_IMU2", "SCALED_IMU3", "SCALED_PRESSURE2"},
+    ),
     mavlink.MAV_DATA_STREAM_EXTENDED_STATUS: (
-        {"SYS_STATUS", "POWER_STATUS", "MEMINFO", "MISSION_CURRENT", "GPS_RAW_INT", "NAV_CONTROLLER_OUTPUT"}, set()),
+        {"SYS_STATUS", "POWER_STATUS", "MEMINFO", "MISSION_CURRENT", "GPS_RAW_INT", "NAV_CONTROLLER_OUTPUT"},
+        set(),
+    ),
     mavlink.MAV_DATA_STREAM_RC_CHANNELS: ({"SERVO_OUTPUT_RAW", "RC_CHANNELS"}, set()),
     mavlink.MAV_DATA_STREAM_RAW_CONTROLLER: (set(), set()),
     mavlink.MAV_DATA_STREAM_POSITION: ({"GLOBAL_POSITION_INT"}, {"LOCAL_POSITION_NED"}),  # no position yet
     mavlink.MAV_DATA_STREAM_EXTRA1: ({"ATTITUDE", "AHRS2"}, {"SIMSTATE", "ESC_TELEMETRY_1_TO_4"}),
     mavlink.MAV_DATA_STREAM_EXTRA2: ({"VFR_HUD"}, set()),
     mavlink.MAV_DATA_STREAM_EXTRA3: (
-        {"AHRS", "SYSTEM_TIME", "WIND", "EKF_STATUS_REPORT", "VIBRATION", "BATTERY_STATUS"}, {"TERRAIN_REQUEST", "TERRAIN_REPORT"}),
+        {"AHRS", "SYSTEM_TIME", "WIND", "EKF_STATUS_REPORT", "VIBRATION", "BATTERY_STATUS"},
+        {"TERRAIN_REQUEST", "TERRAIN_REPORT"},
+    ),
 }
 STREAM_RATE_PARAM = {
-    mavlink.MAV_DATA_STREAM_RAW_SENSORS: "RAW_SENS", mavlink.MAV_DATA_STREAM_EXTENDED_STATUS: "EXT_STAT",
-    mavlink.MAV_DATA_STREAM_RC_CHANNELS: "RC_CHAN", mavlink.MAV_DATA_STREAM_RAW_CONTROLLER: "RAW_CTRL",
-    mavlink.MAV_DATA_STREAM_POSITION: "POSITION", mavlink.MAV_DATA_STREAM_EXTRA1: "EXTRA1",
-    mavlink.MAV_DATA_STREAM_EXTRA2: "EXTRA2", mavlink.MAV_DATA_STREAM_EXTRA3: "EXTRA3",
+    mavlink.MAV_DATA_STREAM_RAW_SENSORS: "RAW_SENS",
+    mavlink.MAV_DATA_STREAM_EXTENDED_STATUS: "EXT_STAT",
+    mavlink.MAV_DATA_STREAM_RC_CHANNELS: "RC_CHAN",
+    mavlink.MAV_DATA_STREAM_RAW_CONTROLLER: "RAW_CTRL",
+    mavlink.MAV_DATA_STREAM_POSITION: "POSITION",
+    mavlink.MAV_DATA_STREAM_EXTRA1: "EXTRA1",
+    mavlink.MAV_DATA_STREAM_EXTRA2: "EXTRA2",
+    mavlink.MAV_DATA_STREAM_EXTRA3: "EXTRA3",
 }
 
 # ArduCopter 4.7's defaults as the binary reports them: (value, MAV_PARAM_TYPE).
@@ -219,7 +229,11 @@ def test_boot_heartbeat_then_standby(vehicle):
     assert (first.system_status, first.base_mode, first.custom_mode) == (mavlink.MAV_STATE_BOOT, BOOT_BASE_MODE, 0)
     assert (first.type, first.autopilot) == (mavlink.MAV_TYPE_QUADROTOR, mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA)
     standby = vehicle.links[0].recv("HEARTBEAT", 10.0, lambda m: m.system_status != mavlink.MAV_STATE_BOOT)
-    assert (standby.system_status, standby.base_mode, standby.custom_mode) == (mavlink.MAV_STATE_STANDBY, STABILIZE_BASE_MODE, 0)
+    assert (standby.system_status, standby.base_mode, standby.custom_mode) == (
+        mavlink.MAV_STATE_STANDBY,
+        STABILIZE_BASE_MODE,
+        0,
+    )
 
 
 def test_arming_refused_without_position(vehicle):
@@ -245,7 +259,11 @@ def test_parameters_by_name(vehicle):
         gcs.mav.param_request_read_send(1, 1, name.encode(), -1)
         pv = gcs.recv("PARAM_VALUE", 5.0, lambda m, name=name: m.param_id == name)
         assert pv is not None, name
-        assert (pv.param_value, pv.param_type, pv.param_index) == (pytest.approx(value, abs=1e-6), param_type, PARAM_INDEX_BY_NAME), name
+        assert (pv.param_value, pv.param_type, pv.param_index) == (
+            pytest.approx(value, abs=1e-6),
+            param_type,
+            PARAM_INDEX_BY_NAME,
+        ), name
     for name in NOT_IN_4_7:
         assert gcs.param(name, timeout_s=0.5) is None, name
 
@@ -257,7 +275,9 @@ def test_parameter_set_is_echoed_on_every_active_link(vehicle):
         gcs.mav.param_set_send(1, 1, name.encode(), value, mavlink.MAV_PARAM_TYPE_REAL32)
         for client in (gcs, other):
             pv = client.recv("PARAM_VALUE", 5.0, lambda m, name=name: m.param_id == name)
-            assert pv is not None and (pv.param_value, pv.param_index) == (pytest.approx(value), PARAM_INDEX_BY_NAME), name
+            assert pv is not None and (pv.param_value, pv.param_index) == (pytest.approx(value), PARAM_INDEX_BY_NAME), (
+                name
+            )
         assert gcs.set_param(name, restore) == pytest.approx(restore)
 
 
@@ -299,11 +319,18 @@ def test_message_interval_is_per_link(vehicle):
     assert observed.set_rate(mavlink.MAVLINK_MSG_ID_ATTITUDE, 20) == mavlink.MAV_RESULT_ACCEPTED
     seen, on_other = vehicle.collect(2.0, observed, other)
     for client, expected in ((observed, 50000), (other, -1)):
-        client.mav.command_long_send(1, 1, mavlink.MAV_CMD_GET_MESSAGE_INTERVAL, 0, mavlink.MAVLINK_MSG_ID_ATTITUDE, 0, 0, 0, 0, 0, 0)
+        client.mav.command_long_send(
+            1, 1, mavlink.MAV_CMD_GET_MESSAGE_INTERVAL, 0, mavlink.MAVLINK_MSG_ID_ATTITUDE, 0, 0, 0, 0, 0, 0
+        )
         reply = client.recv("MESSAGE_INTERVAL", 5.0, lambda m: m.message_id == mavlink.MAVLINK_MSG_ID_ATTITUDE)
         assert reply is not None and reply.interval_us == expected
-    assert observed.command(mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, mavlink.MAVLINK_MSG_ID_ATTITUDE, -1) == mavlink.MAV_RESULT_ACCEPTED
-    assert observed.command(mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, 12345, 100000) == mavlink.MAV_RESULT_DENIED  # no such message
+    assert (
+        observed.command(mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, mavlink.MAVLINK_MSG_ID_ATTITUDE, -1)
+        == mavlink.MAV_RESULT_ACCEPTED
+    )
+    assert (
+        observed.command(mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, 12345, 100000) == mavlink.MAV_RESULT_DENIED
+    )  # no such message
     assert 38 <= sum(m.get_type() == "ATTITUDE" for m in seen) <= 42
     assert not any(m.get_type() == "ATTITUDE" for m in on_other)
 
@@ -320,7 +347,11 @@ def test_arm_take_off_land_heartbeats(vehicle):
         vehicle.wait_until(vehicle.now() + 1.0)
     assert _text_after(gcs, before, lambda t: t == "Arming motors") is not None
     armed = gcs.wait_heartbeat(lambda m: m.base_mode & ARMED)
-    assert (armed.base_mode, armed.custom_mode, armed.system_status) == (GUIDED_BASE_MODE | ARMED, 4, mavlink.MAV_STATE_STANDBY)
+    assert (armed.base_mode, armed.custom_mode, armed.system_status) == (
+        GUIDED_BASE_MODE | ARMED,
+        4,
+        mavlink.MAV_STATE_STANDBY,
+    )
     assert gcs.command(mavlink.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, 0, 0, 3.0) == mavlink.MAV_RESULT_ACCEPTED
     flying = gcs.wait_heartbeat(lambda m: m.system_status == mavlink.MAV_STATE_ACTIVE, 20.0)
     assert flying is not None and flying.base_mode == GUIDED_BASE_MODE | ARMED
@@ -329,8 +360,14 @@ def test_arm_take_off_land_heartbeats(vehicle):
     assert gcs.set_mode(9) == mavlink.MAV_RESULT_ACCEPTED
     landing = _until(gcs, lambda m: m.get_type() == "HEARTBEAT" and not m.base_mode & ARMED, 60.0)
     landed = landing[-1]
-    assert (landed.base_mode, landed.custom_mode, landed.system_status) == (GUIDED_BASE_MODE, 9, mavlink.MAV_STATE_STANDBY)
+    assert (landed.base_mode, landed.custom_mode, landed.system_status) == (
+        GUIDED_BASE_MODE,
+        9,
+        mavlink.MAV_STATE_STANDBY,
+    )
     assert _text_after(gcs, before, lambda t: t == "Disarming motors") is not None
     saved = [m for m in landing if m.get_type() == "PARAM_VALUE" and m.param_id == "MOT_THST_HOVER"]
     saved = saved or [gcs.recv("PARAM_VALUE", 5.0, lambda m: m.param_id == "MOT_THST_HOVER")]
-    assert saved[0] is not None and saved[0].param_index == PARAM_INDEX_BY_NAME and 0.125 <= saved[0].param_value <= 0.6875
+    assert (
+        saved[0] is not None and saved[0].param_index == PARAM_INDEX_BY_NAME and 0.125 <= saved[0].param_value <= 0.6875
+    )

@@ -7,8 +7,6 @@ import math
 import pytest
 
 from sitl.config import load_sitl_config
-from stwind_companion.frames import GRAVITY_M_S2, quaternion_from_euler
-
 from sitl.plant import (
     AirVelocityWind,
     ConstantForce,
@@ -17,6 +15,7 @@ from sitl.plant import (
     SimulatedQuadrotor,
     make_dryden,
 )
+from stwind_companion.frames import GRAVITY_M_S2, quaternion_from_euler
 
 
 @pytest.fixture(scope="module")

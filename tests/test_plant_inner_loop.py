@@ -7,7 +7,6 @@ import math
 import pytest
 
 from sitl.config import load_sitl_config
-
 from sitl.plant import SimulatedQuadrotor
 from sitl.plant.inner_loop import sqrt_controller
 
@@ -33,12 +32,16 @@ def _step_response(config, axis: str, duration_s: float):
     return t90, peak / STEP_RAD, getattr(quad.truth, axis) / STEP_RAD
 
 
-@pytest.mark.parametrize(("config", "axis"), [(ARDU, "pitch"), (ARDU, "roll"), (ARDU_X, "pitch")], ids=["plus-pitch", "plus-roll", "x-gyro-pitch"])
+@pytest.mark.parametrize(
+    ("config", "axis"),
+    [(ARDU, "pitch"), (ARDU, "roll"), (ARDU_X, "pitch")],
+    ids=["plus-pitch", "plus-roll", "x-gyro-pitch"],
+)
 def test_ardupilot_loop_reaches_90_percent_of_a_10_deg_step_like_real_arducopter(config, axis):
     """Real ArduCopter: 90 % of a 10 deg pitch step in about 0.37 s (docs/method.md#plant)."""
     t90, peak, final = _step_response(config, axis, 1.5)
     assert t90 == pytest.approx(0.37, abs=0.1)
-    assert peak < 1.05          # no more than 5 % overshoot
+    assert peak < 1.05  # no more than 5 % overshoot
     assert final == pytest.approx(1.0, abs=0.01)
 
 
@@ -75,7 +78,9 @@ def test_sqrt_controller_matches_arducopter():
     p, lim, dt = 4.5, 9.6, 0.0025
     linear = lim / p**2
     assert sqrt_controller(0.5 * linear, p, lim, dt) == pytest.approx(p * 0.5 * linear)
-    assert sqrt_controller(2.0 * linear, p, lim, dt) == pytest.approx(math.sqrt(2 * lim * (2.0 * linear - 0.5 * linear)))
+    assert sqrt_controller(2.0 * linear, p, lim, dt) == pytest.approx(
+        math.sqrt(2 * lim * (2.0 * linear - 0.5 * linear))
+    )
     assert sqrt_controller(-2.0 * linear, p, lim, dt) == pytest.approx(-math.sqrt(2 * lim * 1.5 * linear))
     # continuous at the switch point, and never more than the error per step
     assert sqrt_controller(linear * (1 + 1e-9), p, lim, dt) == pytest.approx(p * linear, rel=1e-6)
@@ -96,5 +101,7 @@ def test_quaternion_helpers_used_by_the_loop():
     # q and -q are one rotation: the shortest rotation vector either way
     assert frames.rotation_vector_from_quaternion(tuple(-c for c in q)) == pytest.approx(r, abs=1e-12)
     assert np.linalg.norm(r) <= math.pi
-    assert frames.quaternion_multiply(frames.quaternion_conjugate(q), q) == pytest.approx((1.0, 0.0, 0.0, 0.0), abs=1e-12)
+    assert frames.quaternion_multiply(frames.quaternion_conjugate(q), q) == pytest.approx(
+        (1.0, 0.0, 0.0, 0.0), abs=1e-12
+    )
     assert frames.rotation_vector_from_quaternion((1.0, 0.0, 0.0, 0.0)) == (0.0, 0.0, 0.0)

@@ -10,7 +10,6 @@ from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from sitl.config import load_sitl_config
-
 from sitl.plant.motors import Mixer, Motors, ThrustCurve
 
 CONFIG = load_sitl_config()
@@ -28,8 +27,8 @@ def test_plus_mixer_is_the_spec_formula_with_frd_signs():
     f1, f2, f3, f4 = 1.0, 2.0, 3.5, 4.25
     t, tx, ty, tz = PLUS.wrench((f1, f2, f3, f4))
     assert t == pytest.approx(f1 + f2 + f3 + f4)
-    assert tx == pytest.approx((f4 - f2) * ARM)                  # left rotor up: right wing down
-    assert ty == pytest.approx((f3 - f1) * ARM)                  # front rotor up: nose up
+    assert tx == pytest.approx((f4 - f2) * ARM)  # left rotor up: right wing down
+    assert ty == pytest.approx((f3 - f1) * ARM)  # front rotor up: nose up
     assert tz == pytest.approx(KAPPA * ((f1 + f3) - (f2 + f4)))  # 1 and 3 turn the nose right
 
 
@@ -138,4 +137,6 @@ def test_motor_lag_is_the_exact_first_order_response():
     for _ in range(2000):
         motors.step((2.0, -1.0, 1.0, 0.0))  # out-of-range commands saturate
     w_max = VEHICLE.max_rotor_speed_rad_s
-    assert motors.speeds_rad_s == pytest.approx((w_max, VEHICLE.min_rotor_speed_rad_s, w_max, VEHICLE.min_rotor_speed_rad_s), abs=1e-6)
+    assert motors.speeds_rad_s == pytest.approx(
+        (w_max, VEHICLE.min_rotor_speed_rad_s, w_max, VEHICLE.min_rotor_speed_rad_s), abs=1e-6
+    )

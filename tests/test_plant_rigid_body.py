@@ -8,9 +8,8 @@ import numpy as np
 import pytest
 
 from sitl.config import load_sitl_config
-from stwind_companion.frames import GRAVITY_M_S2, rotation_from_quaternion
-
 from sitl.plant.rigid_body import RigidBody
+from stwind_companion.frames import GRAVITY_M_S2, rotation_from_quaternion
 
 VEHICLE = dataclasses.replace(load_sitl_config().vehicle, inertia_kg_m2=(0.03, 0.05, 0.07))  # asymmetric
 
@@ -40,7 +39,9 @@ def test_angular_momentum_is_conserved_in_the_world_frame(rotor_momentum):
 def test_rk4_error_shrinks_fourth_order():
     """Halving dt divides the attitude error (against a fine reference) by ~16."""
     reference = _tumbling_body(0.02, 1.0 / 6400.0, 1.0)[0].quaternion
-    errors = [np.linalg.norm(np.subtract(_tumbling_body(0.02, dt, 1.0)[0].quaternion, reference)) for dt in (1 / 100, 1 / 200)]
+    errors = [
+        np.linalg.norm(np.subtract(_tumbling_body(0.02, dt, 1.0)[0].quaternion, reference)) for dt in (1 / 100, 1 / 200)
+    ]
     assert 12.0 < errors[0] / errors[1] < 20.0
 
 

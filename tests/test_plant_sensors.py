@@ -9,11 +9,10 @@ import numpy as np
 import pytest
 
 from sitl.config import load_sitl_config
-from stwind_companion.control.types import VehicleState
-from stwind_companion.frames import euler_from_quaternion, quaternion_from_euler
-
 from sitl.plant import ConstantForce, ForceWind, SimulatedQuadrotor
 from sitl.plant.sensors import NoisyEstimator
+from stwind_companion.control.types import VehicleState
+from stwind_companion.frames import euler_from_quaternion, quaternion_from_euler
 
 CONFIG = load_sitl_config()
 RATE = CONFIG.sim.physics_rate_hz
@@ -49,13 +48,21 @@ def test_noise_off_estimate_is_the_exact_truth_now():
         assert (est.roll, est.pitch, est.yaw) == (truth.roll, truth.pitch, truth.yaw)
     state = est.to_vehicle_state()
     assert isinstance(state, VehicleState)
-    assert state == VehicleState(est.time_s, est.position_ned, est.velocity_ned, est.roll, est.pitch, est.yaw, est.body_rates)
+    assert state == VehicleState(
+        est.time_s, est.position_ned, est.velocity_ned, est.roll, est.pitch, est.yaw, est.body_rates
+    )
 
 
 SILENT = dataclasses.replace(
-    CONFIG.sim.noise, position_std_m=0.0, position_wander_std_m=0.0, position_bias_walk_m_per_sqrt_s=0.0,
-    velocity_std_m_s=0.0, velocity_bias_ned_m_s=(0.0, 0.0, 0.0), velocity_heading_error_deg=0.0,
-    attitude_std_rad=0.0, rate_std_rad_s=0.0,
+    CONFIG.sim.noise,
+    position_std_m=0.0,
+    position_wander_std_m=0.0,
+    position_bias_walk_m_per_sqrt_s=0.0,
+    velocity_std_m_s=0.0,
+    velocity_bias_ned_m_s=(0.0, 0.0, 0.0),
+    velocity_heading_error_deg=0.0,
+    attitude_std_rad=0.0,
+    rate_std_rad_s=0.0,
 )
 
 
@@ -76,8 +83,9 @@ def test_delays_are_whole_physics_steps_per_quantity_and_samples_come_at_the_tel
 
 
 def test_velocity_bias_and_heading_error_are_deterministic():
-    skewed = dataclasses.replace(SILENT, velocity_delay_s=0.0, velocity_bias_ned_m_s=(-0.02, 0.01, 0.005),
-                                 velocity_heading_error_deg=-1.0)
+    skewed = dataclasses.replace(
+        SILENT, velocity_delay_s=0.0, velocity_bias_ned_m_s=(-0.02, 0.01, 0.005), velocity_heading_error_deg=-1.0
+    )
     s = _feed(NoisyEstimator(skewed, RATE, 50.0, seed=1, initial_truth=_truth(0.0)), 0.1)[-1]
     c, n = math.cos(math.radians(-1.0)), math.sin(math.radians(-1.0))
     assert s.velocity_ned == pytest.approx((c * 1.0 - n * 2.0 - 0.02, n * 1.0 + c * 2.0 + 0.01, 0.105), abs=1e-12)
@@ -107,7 +115,10 @@ def test_noise_statistics_wander_and_bias_random_walk():
     est = NoisyEstimator(noise, RATE, 50.0, seed=11, initial_truth=_truth(0.0))
     biases, wanders = [], []
     errors = {"p": [], "v": [], "att": [], "w": []}
-    c, n = math.cos(math.radians(noise.velocity_heading_error_deg)), math.sin(math.radians(noise.velocity_heading_error_deg))
+    c, n = (
+        math.cos(math.radians(noise.velocity_heading_error_deg)),
+        math.sin(math.radians(noise.velocity_heading_error_deg)),
+    )
     for k in range(1, int(200.0 * RATE) + 1):  # 200 s: 10 000 samples
         t = k * DT
         est.record(k, t, _truth(t))
@@ -124,7 +135,12 @@ def test_noise_statistics_wander_and_bias_random_walk():
             errors["v"].append(np.subtract(s.velocity_ned, v_turned))
             errors["att"].append(np.subtract((s.roll, s.pitch, s.yaw), euler_from_quaternion(q)))
             errors["w"].append(np.subtract(s.body_rates, w))
-    for key, sigma in (("p", noise.position_std_m), ("v", noise.velocity_std_m_s), ("att", noise.attitude_std_rad), ("w", noise.rate_std_rad_s)):
+    for key, sigma in (
+        ("p", noise.position_std_m),
+        ("v", noise.velocity_std_m_s),
+        ("att", noise.attitude_std_rad),
+        ("w", noise.rate_std_rad_s),
+    ):
         e = np.array(errors[key])
         assert np.allclose(e.std(axis=0), sigma, rtol=0.05), key
         assert np.all(np.abs(e.mean(axis=0)) < 4.0 * sigma / math.sqrt(len(e))), key

@@ -8,7 +8,6 @@ import numpy as np
 import pytest
 
 from sitl.config import load_sitl_config
-
 from sitl.plant.wind import (
     AdjustableForce,
     AirVelocityWind,
@@ -44,15 +43,15 @@ def test_step_and_ramp_values_at_known_times():
 def test_one_minus_cosine_gust_is_the_full_pulse():
     gust = OneMinusCosineGust((0.0, 5.0, 0.0), 2.0, 4.0)
     assert gust.force_n(1.9) == (0.0, 0.0, 0.0)
-    assert gust.force_n(3.0) == pytest.approx((0.0, 2.5, 0.0))   # quarter period: half the peak
-    assert gust.force_n(4.0) == pytest.approx((0.0, 5.0, 0.0))   # peak at the middle
+    assert gust.force_n(3.0) == pytest.approx((0.0, 2.5, 0.0))  # quarter period: half the peak
+    assert gust.force_n(4.0) == pytest.approx((0.0, 5.0, 0.0))  # peak at the middle
     assert gust.force_n(5.0) == pytest.approx((0.0, 2.5, 0.0))
     assert gust.force_n(6.0) == (0.0, 0.0, 0.0) and gust.force_n(9.0) == (0.0, 0.0, 0.0)
 
 
 def test_sinusoid_and_sum():
     sine = SinusoidForce((0.0, 2.0, 0.0), 0.5, offset_ned=(1.0, 0.0, 0.0))
-    assert sine.force_n(0.5) == pytest.approx((1.0, 2.0, 0.0))    # sin(pi/2)
+    assert sine.force_n(0.5) == pytest.approx((1.0, 2.0, 0.0))  # sin(pi/2)
     assert sine.force_n(1.5) == pytest.approx((1.0, -2.0, 0.0))
     total = SumForce(ConstantForce((0.1, 0.2, 0.3)), StepForce((1.0, 0.0, 0.0), 1.0), sine)
     assert total.force_n(0.5) == pytest.approx((1.1, 2.2, 0.3))

@@ -20,10 +20,10 @@ from dataclasses import dataclass
 
 import numpy as np
 import pytest
-from pymavlink import DFReader, mavutil
-
 from mavlink_relay import MavlinkRelay, Pause
+from pymavlink import DFReader, mavutil
 from real_sitl_harness import COMPANION_3KG, SITL_PARAMS, CompanionRun, ground_station, start_companion, write_config
+
 from sitl.ardupilot import ArduCopterSitl
 from stwind_companion.config import load_config
 
@@ -56,6 +56,7 @@ def _wall(vehicle_s: float) -> float:
 
 
 # --- the test's ground station -----------------------------------------------------------
+
 
 class Watch:
     """A ground station that keeps what it hears from the autopilot, by vehicle time.
@@ -128,6 +129,7 @@ def wrap_deg(a):
 
 # --- what every flight must show ---------------------------------------------------------
 
+
 def assert_setpoints_within_limits(c: dict, config_path) -> int:
     """Every setpoint the companion sent is finite and inside its config's limits; the count."""
     limits = load_config(config_path).limits
@@ -160,12 +162,16 @@ def set_param_confirmed(gcs, name: str, value: float) -> None:
     """PARAM_SET, confirmed by a PARAM_VALUE carrying the new value (setting one element
     of a Vector3 parameter answers with all three, the others' old values first)."""
     gcs.mav.param_set_send(1, 1, name.encode(), float(value), mavlink.MAV_PARAM_TYPE_REAL32)
-    reply = gcs.recv("PARAM_VALUE", 5.0, lambda m: m.param_id == name
-                     and math.isclose(m.param_value, value, rel_tol=1e-6, abs_tol=1e-12))  # float32 on the wire
+    reply = gcs.recv(
+        "PARAM_VALUE",
+        5.0,
+        lambda m: m.param_id == name and math.isclose(m.param_value, value, rel_tol=1e-6, abs_tol=1e-12),
+    )  # float32 on the wire
     assert reply is not None, f"{name} not set to {value!r}"
 
 
 # --- 1. link loss ------------------------------------------------------------------------
+
 
 @dataclass
 class LinkLossFlight:
@@ -186,8 +192,10 @@ def link_loss_flight(request, arducopter_binary, real_sitl_netns, tmp_path_facto
     docs/arducopter.md#guided-timeout records)."""
     work = tmp_path_factory.mktemp("link-loss")
     params = {**SITL_PARAMS, "SIM_WIND_SPD": WIND_M_S, "GUID_TIMEOUT": request.param}
-    with ArduCopterSitl(arducopter_binary, work / "sitl", params, speedup=_speedup()) as sitl, \
-            MavlinkRelay(("127.0.0.1", sitl.port(0))) as relay:
+    with (
+        ArduCopterSitl(arducopter_binary, work / "sitl", params, speedup=_speedup()) as sitl,
+        MavlinkRelay(("127.0.0.1", sitl.port(0))) as relay,
+    ):
         config = write_config(work, COMPANION_3KG, ALARM_3KG)
         run = start_companion(work, relay.url, config, "--engage", "auto", "--mission", "circle", speedup=_speedup())
         try:
@@ -213,8 +221,9 @@ def levelled_at(f: LinkLossFlight, cut: Pause) -> float | None:
     the wind) held for GUID_TIMEOUT, then level (ArduCopter ``ModeGuided::angle_control_run``).
     The vehicle time the level-out began, None if the link came back first."""
     timeout = f.guid_timeout_s
-    targets = [(m.time_boot_ms / 1000.0, q_tilt_deg(m.q))
-               for m in f.watch.series("ATTITUDE_TARGET", cut.began_s, cut.ended_s)]
+    targets = [
+        (m.time_boot_ms / 1000.0, q_tilt_deg(m.q)) for m in f.watch.series("ATTITUDE_TARGET", cut.began_s, cut.ended_s)
+    ]
     hold_s = min(timeout, cut.duration_s)
     held = np.array([a for t, a in targets if t < cut.began_s + hold_s - 0.1])
     assert len(held) >= 15 * (hold_s - 0.1) and held.min() > 4.0, held
@@ -253,12 +262,16 @@ def test_link_loss_1s_companion_resumes_tracking(link_loss_flight):
     margin = 0.05 * (limits.thrust_max_n - limits.thrust_min_n)
     after = window(c, cut.ended_s, cut.ended_s + 5.0)
     thrust = c["cmd_thrust_n"][after]
-    assert thrust.min() > limits.thrust_min_n + margin and thrust.max() < limits.thrust_max_n - margin, \
-        (thrust.min(), thrust.max())
+    assert thrust.min() > limits.thrust_min_n + margin and thrust.max() < limits.thrust_max_n - margin, (
+        thrust.min(),
+        thrust.max(),
+    )
     err = xy_error(c)
-    print(f"\nGUID_TIMEOUT {f.guid_timeout_s:g} s: error after the 1 s cut: peak "
-          f"{err[window(c, cut.ended_s, cut.ended_s + 3.0)].max():.3f} m, then "
-          f"{err[window(c, cut.ended_s + 3.0, f.long.began_s)].max():.3f} m")
+    print(
+        f"\nGUID_TIMEOUT {f.guid_timeout_s:g} s: error after the 1 s cut: peak "
+        f"{err[window(c, cut.ended_s, cut.ended_s + 3.0)].max():.3f} m, then "
+        f"{err[window(c, cut.ended_s + 3.0, f.long.began_s)].max():.3f} m"
+    )
     assert err[window(c, cut.ended_s, cut.ended_s + 3.0)].max() < 0.3
     assert err[window(c, cut.ended_s + 3.0, f.long.began_s)].max() < 0.10
 
@@ -281,7 +294,10 @@ def test_link_loss_5s_guid_timeout_levels_then_companion_lands(link_loss_flight)
     assert len(during) >= 4 and all(m.custom_mode == MODE_GUIDED for m in during)
 
     land_beats = [t for t, m in w.heard if m.get_type() == "HEARTBEAT" and m.custom_mode == MODE_LAND]
-    assert land_beats and cut.ended_s - stamp_resolution_s <= land_beats[0] <= cut.ended_s + 2.0, (land_beats[:1], cut.ended_s)
+    assert land_beats and cut.ended_s - stamp_resolution_s <= land_beats[0] <= cut.ended_s + 2.0, (
+        land_beats[:1],
+        cut.ended_s,
+    )
     changes = state_changes(f.run)
     landing = [(t, s) for t, s in changes if s.startswith("LINK_LOST -> LANDING")]
     assert landing and landing[0][0] >= cut.ended_s and "(> 2 s)" in landing[0][1], changes
@@ -291,6 +307,7 @@ def test_link_loss_5s_guid_timeout_levels_then_companion_lands(link_loss_flight)
 
 
 # --- 2. SIGTERM --------------------------------------------------------------------------
+
 
 def test_sigterm_mid_flight_lands_and_exits_0(real_sitl, tmp_path):
     """SIGTERM to ``run`` 5 s into the circle: LAND shows in the firmware's HEARTBEAT
@@ -307,12 +324,15 @@ def test_sigterm_mid_flight_lands_and_exits_0(real_sitl, tmp_path):
         assert beat.custom_mode == MODE_GUIDED and beat.base_mode & mavlink.MAV_MODE_FLAG_SAFETY_ARMED
         t_signal = watch.t
         run.process.send_signal(signal.SIGTERM)
-        watch.until(lambda t, m: m.get_type() == "HEARTBEAT" and m.get_srcComponent() == 1
-                    and m.custom_mode == MODE_LAND, vehicle_s=10.0)
+        watch.until(
+            lambda t, m: m.get_type() == "HEARTBEAT" and m.get_srcComponent() == 1 and m.custom_mode == MODE_LAND,
+            vehicle_s=10.0,
+        )
         t_land = watch.t
         assert run.wait(timeout_s=30.0) == 0, run.output[-2000:]
-        ground = watch.until(lambda t, m: m.get_type() == "GLOBAL_POSITION_INT" and m.relative_alt < 200,
-                             vehicle_s=15.0, after_exit=True)
+        ground = watch.until(
+            lambda t, m: m.get_type() == "GLOBAL_POSITION_INT" and m.relative_alt < 200, vehicle_s=15.0, after_exit=True
+        )
     finally:
         run.kill()
     assert t_land - t_signal <= 2.0
@@ -371,11 +391,17 @@ def test_signed_setpoints_fly_and_unsigned_ones_are_ignored(real_sitl, tmp_path)
     beat = serial0.recv("HEARTBEAT", 5.0)
     assert beat is not None and beat.get_header().incompat_flags & mavlink.MAVLINK_IFLAG_SIGNED  # it signs now
 
-    config = write_config(tmp_path, COMPANION_3KG, ALARM_3KG, {"mavlink": {"signing_key_file": str(key_file)}},
-                          {"mission": {"circle": {"duration_s": 20.0}}})
+    config = write_config(
+        tmp_path,
+        COMPANION_3KG,
+        ALARM_3KG,
+        {"mavlink": {"signing_key_file": str(key_file)}},
+        {"mission": {"circle": {"duration_s": 20.0}}},
+    )
     with MavlinkRelay(("127.0.0.1", sitl.port(1))) as relay:
-        run = start_companion(tmp_path, relay.url, config, "--engage", "auto", "--mission", "circle",
-                              speedup=_speedup())
+        run = start_companion(
+            tmp_path, relay.url, config, "--engage", "auto", "--mission", "circle", speedup=_speedup()
+        )
         try:
             watch = Watch(serial0, run)
             watch.stream(mavlink.MAVLINK_MSG_ID_ATTITUDE, 20.0)
@@ -423,6 +449,7 @@ def test_signed_setpoints_fly_and_unsigned_ones_are_ignored(real_sitl, tmp_path)
 
 
 # --- 4. turbulence and a GPS glitch ------------------------------------------------------
+
 
 def glitch_degrees(metres: float, latitude_deg: float) -> tuple[float, float]:
     """SIM_GPS1_GLTCH_X / _Y for ``metres`` north / east: libraries/SITL/SIM_GPS.cpp adds
@@ -481,4 +508,3 @@ def test_turbulence_and_gps_glitch_fly_through(real_sitl, tmp_path):
     assert tilt_deg(c["cmd_roll_rad"][glitch], c["cmd_pitch_rad"][glitch]).max() < 30.0
     recovered = window(c, t_off + 5.0, t_off + 15.0)
     assert recovered.sum() >= 450 and err[recovered].max() < 0.10
-

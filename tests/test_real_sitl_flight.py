@@ -19,10 +19,17 @@ import sys
 import numpy as np
 import pytest
 from pymavlink import mavutil
-
 from real_sitl_harness import (
-    COMPANION_3KG, EKF_READY_TEXT, GRAVITY, SITL_MASS_KG, SITL_PARAMS, engagement_figures, ground_station,
-    start_companion, tracking_figures, write_config,
+    COMPANION_3KG,
+    EKF_READY_TEXT,
+    GRAVITY,
+    SITL_MASS_KG,
+    SITL_PARAMS,
+    engagement_figures,
+    ground_station,
+    start_companion,
+    tracking_figures,
+    write_config,
 )
 
 pytestmark = [pytest.mark.real_sitl, pytest.mark.slow]
@@ -60,8 +67,9 @@ def circle_flights(arducopter_binary, real_sitl_netns, tmp_path_factory):
             sitl = ArduCopterSitl(arducopter_binary, work / "sitl", params, speedup=_speedup())
             with sitl:
                 config = write_config(work, COMPANION_3KG)
-                run = start_companion(work, sitl.url(0), config, "--engage", "auto", "--mission", "circle",
-                                      speedup=_speedup())
+                run = start_companion(
+                    work, sitl.url(0), config, "--engage", "auto", "--mission", "circle", speedup=_speedup()
+                )
                 try:
                     run.wait(timeout_s=400.0 / _speedup() + 60.0)
                 finally:
@@ -114,9 +122,24 @@ def test_dataflash_log_replays_to_the_live_estimate(circle_flights, tmp_path):
     run, sitl = circle_flights(5.0)
     logs = sitl.dataflash_logs()
     assert logs, "SITL wrote no DataFlash log"
-    done = subprocess.run([sys.executable, "-m", "stwind_companion.cli", "-q", "replay", str(logs[-1]),
-                           "--mass-kg", str(SITL_MASS_KG), "--out", str(tmp_path), "--json"],
-                          capture_output=True, text=True, timeout=120)
+    done = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "stwind_companion.cli",
+            "-q",
+            "replay",
+            str(logs[-1]),
+            "--mass-kg",
+            str(SITL_MASS_KG),
+            "--out",
+            str(tmp_path),
+            "--json",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert done.returncode == 0, done.stderr[-2000:]
     summary = json.loads(done.stdout)
     replayed = np.genfromtxt(summary["csv"], delimiter=",", names=True)
@@ -138,14 +161,32 @@ def test_check_against_the_real_firmware(real_sitl, tmp_path):
     mass configured; an alarm level LAND cannot hold at the firmware's ANGLE_MAX FAILs."""
     sitl = real_sitl({**SITL_PARAMS, "GUID_OPTIONS": 0})
     gcs = ground_station(sitl, serial=0)  # starts SITL's clock
-    assert gcs.recv("STATUSTEXT", timeout_s=120.0 / _speedup() + 30.0,
-                    condition=lambda m: EKF_READY_TEXT in m.text) is not None, gcs.texts
+    assert (
+        gcs.recv("STATUSTEXT", timeout_s=120.0 / _speedup() + 30.0, condition=lambda m: EKF_READY_TEXT in m.text)
+        is not None
+    ), gcs.texts
     config = write_config(tmp_path, COMPANION_3KG, {"logging": {"log_dir": str(tmp_path / "logs")}})
 
     def check(config=config):
-        done = subprocess.run([sys.executable, "-m", "stwind_companion.cli", "-q", "check", "--connect", sitl.url(1),
-                               "--config", str(config), "--time-scale", f"{_speedup():g}", "--json"],
-                              capture_output=True, text=True, timeout=120)
+        done = subprocess.run(
+            [
+                sys.executable,
+                "-m",
+                "stwind_companion.cli",
+                "-q",
+                "check",
+                "--connect",
+                sitl.url(1),
+                "--config",
+                str(config),
+                "--time-scale",
+                f"{_speedup():g}",
+                "--json",
+            ],
+            capture_output=True,
+            text=True,
+            timeout=120,
+        )
         report = json.loads(done.stdout)
         return done.returncode, {i["name"]: i for i in report["items"]}
 
@@ -159,25 +200,35 @@ def test_check_against_the_real_firmware(real_sitl, tmp_path):
     failed = {n: i for n, i in items.items() if i["status"] == "FAIL"}
     assert code == 0 and not failed, failed
     assert items["GUID_OPTIONS"]["status"] == "PASS" and items["ANGLE_MAX"]["status"] == "PASS"
-    assert items["ANGLE_MAX"]["detail"].startswith("30 deg: LAND holds 17.0 N") and "wind alarm at 10.72 N" in items["ANGLE_MAX"]["detail"]
+    assert (
+        items["ANGLE_MAX"]["detail"].startswith("30 deg: LAND holds 17.0 N")
+        and "wind alarm at 10.72 N" in items["ANGLE_MAX"]["detail"]
+    )
     profile = items["vehicle profile"]
     assert profile["status"] == "PASS" and "MOT_SPIN_MIN 0.15" in profile["detail"], profile
     assert "MOT_THST_HOVER 0.39" in profile["detail"] and "implies thrust-to-weight 2.56" in profile["detail"], profile
     # a fixed alarm level at a lowered ANGLE_MAX: LAND holds 7.9 N at 15 deg, not the 13 N
     (tmp_path / "fixed").mkdir()
-    fixed = write_config(tmp_path / "fixed", COMPANION_3KG, {"logging": {"log_dir": str(tmp_path / "logs")},
-                                                             "alarm": {"warn_force_n": 11.0, "alarm_force_n": 13.0}})
+    fixed = write_config(
+        tmp_path / "fixed",
+        COMPANION_3KG,
+        {"logging": {"log_dir": str(tmp_path / "logs")}, "alarm": {"warn_force_n": 11.0, "alarm_force_n": 13.0}},
+    )
     assert gcs.set_param("ANGLE_MAX", 1500) == 1500.0
     code, items = check(fixed)
     assert code != 0 and items["ANGLE_MAX"]["status"] == "FAIL", items["ANGLE_MAX"]
     assert items["ANGLE_MAX"]["detail"].startswith("15 deg: LAND holds 7.9 N"), items["ANGLE_MAX"]
-    assert "raise ANGLE_MAX to 31 deg" in items["ANGLE_MAX"]["fix"] and "alarm.alarm_force_n to 5.9 N" in items["ANGLE_MAX"]["fix"]
+    assert (
+        "raise ANGLE_MAX to 31 deg" in items["ANGLE_MAX"]["fix"]
+        and "alarm.alarm_force_n to 5.9 N" in items["ANGLE_MAX"]["fix"]
+    )
     code, items = check()  # the capacity-relative default follows it
     assert code == 0 and items["ANGLE_MAX"]["status"] == "PASS", items["ANGLE_MAX"]
 
 
-def _fly_with_ground_station(real_sitl, tmp_path, params: dict, config_layers: tuple, mission: str, pilot,
-                             timeout_vehicle_s: float = 300.0):
+def _fly_with_ground_station(
+    real_sitl, tmp_path, params: dict, config_layers: tuple, mission: str, pilot, timeout_vehicle_s: float = 300.0
+):
     """Start SITL and the companion (SERIAL0), then call ``pilot(gcs, t)`` with a ground
     station on SERIAL1 on every GLOBAL_POSITION_INT (t in vehicle seconds) until the
     companion exits."""
@@ -221,10 +272,13 @@ def test_pilot_takes_over_with_loiter(real_sitl, tmp_path):
     assert "land" in marks, marks
     assert run.returncode == 0, run.output[-3000:]
     log = run.tlog()
-    first_loiter = next(i for i, (d, m) in enumerate(log)
-                        if d == "in" and m.get_type() == "HEARTBEAT" and m.get_srcComponent() == 1 and m.custom_mode == 5)
+    first_loiter = next(
+        i
+        for i, (d, m) in enumerate(log)
+        if d == "in" and m.get_type() == "HEARTBEAT" and m.get_srcComponent() == 1 and m.custom_mode == 5
+    )
     before = [m for d, m in log[:first_loiter] if d == "out" and m.get_type() == "SET_ATTITUDE_TARGET"]
-    after = [m for d, m in log[first_loiter + 1:] if d == "out"]
+    after = [m for d, m in log[first_loiter + 1 :] if d == "out"]
     assert len(before) > 400  # it was flying the circle (50 Hz for > 8 s)
     assert not [m for m in after if m.get_type() == "SET_ATTITUDE_TARGET"]
     assert not [m for m in after if m.get_type() == "SET_MODE" or (m.get_type() == "COMMAND_LONG" and m.command == 176)]
@@ -251,10 +305,15 @@ def test_wind_ramp_alarm_lands_before_land_is_overpowered(real_sitl, tmp_path):
                 ramp.setdefault("history", []).append((t, speed))
 
     run, _ = _fly_with_ground_station(
-        real_sitl, tmp_path, {**SITL_PARAMS, "SIM_WIND_SPD": 6.0, "ANGLE_MAX": angle_max},
-        ({"mission": {"hover": {"duration_s": 200.0}}},), "hover", pilot)
+        real_sitl,
+        tmp_path,
+        {**SITL_PARAMS, "SIM_WIND_SPD": 6.0, "ANGLE_MAX": angle_max},
+        ({"mission": {"hover": {"duration_s": 200.0}}},),
+        "hover",
+        pilot,
+    )
     level = alarm_level_n(tmp_path / "companion.yaml", angle_max)
-    assert level == pytest.approx(0.631253 * capacity_n(angle_max))   # 10.7 N, from the mass alone
+    assert level == pytest.approx(0.631253 * capacity_n(angle_max))  # 10.7 N, from the mass alone
     c = run.cycles()
     events = run.events()
     texts = [(float(e["time_s"]), e["text"]) for e in events if e["time_s"]]

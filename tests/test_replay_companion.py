@@ -32,7 +32,13 @@ def test_estimate_matches_the_true_force_while_the_companion_tracks(demo):
     tracking = next(t for t, _, state, _ in summary["outcome"]["transitions"] if state == "TRACKING")
     alarm = summary["outcome"]["alarm_time_s"]
     true = result.true_force_n
-    sel = result.flying & result.settled & (result.time_s >= tracking) & (result.time_s <= alarm) & np.isfinite(true[:, 1])
+    sel = (
+        result.flying
+        & result.settled
+        & (result.time_s >= tracking)
+        & (result.time_s <= alarm)
+        & np.isfinite(true[:, 1])
+    )
     assert sel.sum() / result.rate_hz > 40.0  # the 5 N circle and the ramp to the alarm
     err = result.force_n[sel] - true[sel]
     rms = np.sqrt(np.mean(np.sum(err**2, axis=1)))

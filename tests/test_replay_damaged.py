@@ -10,8 +10,7 @@ import pytest
 
 from stwind_companion.cli import main as cli_main
 from stwind_companion.config import load_config, replace_in
-from stwind_companion.replay import LogError, replay_flight, replay_log
-from stwind_companion.replay import dataflash, tlog
+from stwind_companion.replay import LogError, dataflash, replay_flight, replay_log, tlog
 
 DATA = Path(__file__).resolve().parent / "data" / "arducopter-sitl"  # README there
 W5_BIN, W5_TLOG = DATA / "w5" / "00000001.BIN", DATA / "w5" / "flight.tlog"
@@ -83,7 +82,9 @@ def test_cli_on_a_damaged_log_warns_and_succeeds(tmp_path, capsys):
     assert Path(summary["csv"]).is_file() and Path(summary["summary_json"]).is_file()
 
 
-@pytest.mark.parametrize("content", [b"", b"hello, not a log\n" * 100, bytes(range(256)) * 50], ids=["empty", "text", "binary"])
+@pytest.mark.parametrize(
+    "content", [b"", b"hello, not a log\n" * 100, bytes(range(256)) * 50], ids=["empty", "text", "binary"]
+)
 @pytest.mark.parametrize("suffix", [".BIN", ".tlog", ".dat"])
 def test_not_a_log_is_a_one_line_error(tmp_path, capsys, content, suffix):
     junk = tmp_path / f"junk{suffix}"
@@ -116,11 +117,14 @@ def without(records, *types):
     return {k: ([] if k in types else v) for k, v in records.items()}
 
 
-@pytest.mark.parametrize("types, named", [
-    (("ATT",), "ATT"),
-    (("CTUN",), "CTUN"),
-    (("XKF1", "POS"), "XKF1/NKF1"),
-])
+@pytest.mark.parametrize(
+    "types, named",
+    [
+        (("ATT",), "ATT"),
+        (("CTUN",), "CTUN"),
+        (("XKF1", "POS"), "XKF1/NKF1"),
+    ],
+)
 def test_dataflash_lacking_a_message_names_it(bin_records, types, named):
     records, warnings = bin_records
     with pytest.raises(LogError, match=named.replace("/", "/")):
@@ -137,17 +141,25 @@ def test_dataflash_without_hover_throttle(bin_records, reference):
         def __init__(self, m):
             self.TimeUS, self.ThO = m.TimeUS, m.ThO
 
-    old = dict(records, CTUN=[OldCtun(m) for m in records["CTUN"]], PARM=[p for p in records["PARM"] if p.Name != "MOT_THST_HOVER"])
+    old = dict(
+        records,
+        CTUN=[OldCtun(m) for m in records["CTUN"]],
+        PARM=[p for p in records["PARM"] if p.Name != "MOT_THST_HOVER"],
+    )
     with pytest.raises(LogError, match="MOT_THST_HOVER"):  # needed as is without the learned scale
         dataflash.flight_from_records(W5_BIN, old, NO_LEARNING.replay, list(warnings))
     # with it, ArduCopter's default is only the starting point
     flight = dataflash.flight_from_records(W5_BIN, old, CONFIG.replay, list(warnings))
     assert flight.thrust_ratio.source == "CTUN.ThO / MOT_THST_HOVER default"
     assert any("no MOT_THST_HOVER" in w for w in flight.warnings)
-    assert hold_accel(replay_flight(flight, CONFIG, 3.0, "test")) == pytest.approx(hold_accel(reference["bin"]), rel=0.01)
+    assert hold_accel(replay_flight(flight, CONFIG, 3.0, "test")) == pytest.approx(
+        hold_accel(reference["bin"]), rel=0.01
+    )
     flight = dataflash.flight_from_records(W5_BIN, dict(old, PARM=records["PARM"]), NO_LEARNING.replay, list(warnings))
     assert flight.thrust_ratio.source == "CTUN.ThO / MOT_THST_HOVER" and flight.hover_throttle == pytest.approx(0.39)
-    overridden = dataflash.flight_from_records(W5_BIN, old, replace_in(NO_LEARNING, "replay.hover_throttle", 0.37).replay, list(warnings))
+    overridden = dataflash.flight_from_records(
+        W5_BIN, old, replace_in(NO_LEARNING, "replay.hover_throttle", 0.37).replay, list(warnings)
+    )
     assert overridden.hover_throttle == pytest.approx(0.37)
 
 
@@ -159,11 +171,14 @@ def test_dataflash_without_ekf_falls_back_to_pos(bin_records, reference):
     assert hold_accel(result) == pytest.approx(hold_accel(reference["bin"]), rel=0.03)
 
 
-@pytest.mark.parametrize("types, named", [
-    (("ATTITUDE",), "ATTITUDE"),
-    (("LOCAL_POSITION_NED",), "LOCAL_POSITION_NED"),
-    (("ATTITUDE_TARGET", "SERVO_OUTPUT_RAW", "VFR_HUD"), "ATTITUDE_TARGET / SERVO_OUTPUT_RAW / VFR_HUD"),
-])
+@pytest.mark.parametrize(
+    "types, named",
+    [
+        (("ATTITUDE",), "ATTITUDE"),
+        (("LOCAL_POSITION_NED",), "LOCAL_POSITION_NED"),
+        (("ATTITUDE_TARGET", "SERVO_OUTPUT_RAW", "VFR_HUD"), "ATTITUDE_TARGET / SERVO_OUTPUT_RAW / VFR_HUD"),
+    ],
+)
 def test_tlog_lacking_a_message_names_it(tlog_records, types, named):
     records, warnings = tlog_records
     with pytest.raises(LogError, match=named):
@@ -177,7 +192,9 @@ def test_tlog_without_hover_parameter(tlog_records, reference):
         tlog.flight_from_records(W5_TLOG, no_param, NO_LEARNING.replay, list(warnings))
     flight = tlog.flight_from_records(W5_TLOG, no_param, CONFIG.replay, list(warnings))
     assert flight.hover_throttle == CONFIG.replay.param_defaults.mot_thst_hover
-    assert hold_accel(replay_flight(flight, CONFIG, 3.0, "test")) == pytest.approx(hold_accel(reference["tlog"]), rel=0.01)
+    assert hold_accel(replay_flight(flight, CONFIG, 3.0, "test")) == pytest.approx(
+        hold_accel(reference["tlog"]), rel=0.01
+    )
     # an explicitly requested source that the log lacks is named too
     only_servo = replace_in(CONFIG, "replay.tlog_thrust_source", "servo_output_raw").replay
     with pytest.raises(LogError, match="SERVO_OUTPUT_RAW"):

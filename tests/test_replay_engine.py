@@ -52,12 +52,16 @@ def synthetic_flight(t_end=40.0, gap=None, seed=0) -> FlightLog:
     velocity = np.column_stack([np.interp(tv, t, vel[:, 0]), np.interp(tv, t, vel[:, 1]), np.zeros_like(tv)])
     attitude = np.column_stack([np.interp(ta, t, c) for c in (roll, pitch, yaw)])
     return FlightLog(
-        path=Path("synthetic.BIN"), format="synthetic",
+        path=Path("synthetic.BIN"),
+        format="synthetic",
         velocity=Channel(tv, velocity, "synthetic velocity"),
         attitude=Channel(ta, attitude, "synthetic attitude"),
         thrust_ratio=Channel(tt, np.interp(tt, t, ratio)[:, None], "synthetic thrust"),
-        mode=StepSignal([0.0], ["GUIDED"], "UNKNOWN"), armed=StepSignal([], [], True),
-        flying=StepSignal([], [], True), params={}, hover_throttle=0.4,
+        mode=StepSignal([0.0], ["GUIDED"], "UNKNOWN"),
+        armed=StepSignal([], [], True),
+        flying=StepSignal([], [], True),
+        params={},
+        hover_throttle=0.4,
     )
 
 
@@ -132,7 +136,9 @@ def test_pwm_to_thrust_inverts_ardupilots_mixer(thrust):
 def test_bearing_of_a_force():
     assert [bearing_deg(*v) for v in ((1, 0), (0, 1), (-1, 0), (0, -1))] == [0.0, 90.0, 180.0, 270.0]
     for from_deg in (0.0, 45.0, 270.0):  # a wind FROM d pushes toward d + 180
-        assert bearing_deg(*wind_from_direction_to_force_direction(from_deg)) == pytest.approx((from_deg + 180.0) % 360.0)
+        assert bearing_deg(*wind_from_direction_to_force_direction(from_deg)) == pytest.approx(
+            (from_deg + 180.0) % 360.0
+        )
 
 
 def test_vfr_hud_throttle_undoes_the_truncation():
@@ -156,7 +162,9 @@ def test_alarm_thresholds_scaling():
     assert scaled("capacity", {"ATC_ANGLE_MAX": 45.0}).angle_max_deg == pytest.approx(45.0)
     # fixed levels in N: fractions of the config's vehicle at its own tilt limit
     fixed = replace_in(replace_in(CONFIG, "alarm.warn_force_n", 5.5), "alarm.alarm_force_n", 6.5)
-    fixed_cap = alarm_thresholds(replace_in(fixed, "replay.threshold_scaling", "capacity"), 3.0, {"ANGLE_MAX": 3000.0}, [])
+    fixed_cap = alarm_thresholds(
+        replace_in(fixed, "replay.threshold_scaling", "capacity"), 3.0, {"ANGLE_MAX": 3000.0}, []
+    )
     own_capacity = CONFIG.vehicle.weight_n * math.tan(CONFIG.limits.angle_max_rad)
     assert fixed_cap.alarm_force_n / fixed_cap.capacity_n == pytest.approx(6.5 / own_capacity)
     assert alarm_thresholds(replace_in(fixed, "replay.threshold_scaling", "none"), 3.0, {}, []).alarm_force_n == 6.5
@@ -165,7 +173,9 @@ def test_alarm_thresholds_scaling():
 @pytest.fixture(scope="module")
 def synthetic_result():
     # the paper vehicle's levels in N (5.5 / 6.5 N), whatever the log's ANGLE_MAX
-    cfg = load_config(overrides={"replay": {"threshold_scaling": "none"}, "alarm": {"warn_force_n": 5.5, "alarm_force_n": 6.5}})
+    cfg = load_config(
+        overrides={"replay": {"threshold_scaling": "none"}, "alarm": {"warn_force_n": 5.5, "alarm_force_n": 6.5}}
+    )
     return replay_flight(synthetic_flight(), cfg, MASS, "test")
 
 
@@ -197,7 +207,20 @@ def test_plot_writes_a_png(tmp_path, synthetic_result):
 
 def test_command_line_on_a_real_log(tmp_path, capsys):
     log = DATA / "w5" / "00000001.BIN"
-    status = cli_main(["-q", "replay", str(log), "--mass-kg", "3", "--out", str(tmp_path), "--json", "--plot", str(tmp_path / "w5.png")])
+    status = cli_main(
+        [
+            "-q",
+            "replay",
+            str(log),
+            "--mass-kg",
+            "3",
+            "--out",
+            str(tmp_path),
+            "--json",
+            "--plot",
+            str(tmp_path / "w5.png"),
+        ]
+    )
     summary = json.loads(capsys.readouterr().out)
     assert status == 0 and summary["mass_kg"] == 3.0 and summary["mass_source"] == "--mass-kg"
     assert Path(summary["csv"]).name == f"{output_stem(log)}-wind.csv" == "00000001_bin-wind.csv"
@@ -208,4 +231,6 @@ def test_command_line_on_a_real_log(tmp_path, capsys):
     light = json.loads(capsys.readouterr().out)
     assert light["mass_kg"] == CONFIG.vehicle.mass_kg
     assert light["peak_flying"]["accel_m_s2"] == pytest.approx(summary["peak_flying"]["accel_m_s2"], rel=1e-6)
-    assert light["peak_flying"]["force_n"] == pytest.approx(summary["peak_flying"]["force_n"] * CONFIG.vehicle.mass_kg / 3.0, rel=1e-4)
+    assert light["peak_flying"]["force_n"] == pytest.approx(
+        summary["peak_flying"]["force_n"] * CONFIG.vehicle.mass_kg / 3.0, rel=1e-4
+    )

@@ -6,10 +6,9 @@ steady wind force during the position hold is m g tan(tilt) to a few per cent.
 
 import json
 import math
-
-import numpy as np
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from stwind_companion.alarm import AlarmLevel
@@ -33,8 +32,11 @@ def hold_window(flight: str) -> tuple[float, float]:
 
 @pytest.fixture(scope="module")
 def replays():
-    return {(f, kind): replay_log(DATA / f / name, CONFIG, MASS_KG)
-            for f in ("calm", "w5") for kind, name in (("bin", "00000001.BIN"), ("tlog", "flight.tlog"))}
+    return {
+        (f, kind): replay_log(DATA / f / name, CONFIG, MASS_KG)
+        for f in ("calm", "w5")
+        for kind, name in (("bin", "00000001.BIN"), ("tlog", "flight.tlog"))
+    }
 
 
 def hold_mean(result, flight):
@@ -130,15 +132,18 @@ def test_phases_modes_and_flying_follow_the_autopilot(replays):
     assert 113.2 < land["end_s"] < 114.2
     assert summary["flight_time_s"] == pytest.approx(land["end_s"] - guided["start_s"], abs=0.05)
     # the 3 kg vehicle against its 30 deg capacity: 5 m/s of wind is far from any alarm
-    assert summary["thresholds"]["capacity_n"] == pytest.approx(MASS_KG * GRAVITY_M_S2 * math.tan(math.radians(30)), rel=1e-6)
+    assert summary["thresholds"]["capacity_n"] == pytest.approx(
+        MASS_KG * GRAVITY_M_S2 * math.tan(math.radians(30)), rel=1e-6
+    )
     assert summary["warning"]["fired_at_s"] == [] and summary["alarm"]["fired_at_s"] == []
 
 
 def test_unscaled_thresholds_fire_warning_in_the_hold_and_alarm_in_the_circle(replays):
     """With the 1.05 kg vehicle's newtons (5.5 / 6.5 N) on a 3 kg vehicle, the 6 N hold
     warns and the circle's downwind peaks (7.8 N) alarm: the reason for threshold_scaling."""
-    config = load_config(overrides={"replay": {"threshold_scaling": "none"},
-                                    "alarm": {"warn_force_n": 5.5, "alarm_force_n": 6.5}})
+    config = load_config(
+        overrides={"replay": {"threshold_scaling": "none"}, "alarm": {"warn_force_n": 5.5, "alarm_force_n": 6.5}}
+    )
     result = replay_flight(read_log(DATA / "w5" / "00000001.BIN", config), config, MASS_KG, "test")
     th = result.thresholds
     assert (th.warn_force_n, th.alarm_force_n) == (5.5, 6.5)
@@ -147,7 +152,10 @@ def test_unscaled_thresholds_fire_warning_in_the_hold_and_alarm_in_the_circle(re
     # drops below the 90 % hysteresis upwind), the alarm in the first one
     assert [lv for lv, _ in levels] == [AlarmLevel.WARNING, AlarmLevel.WARNING, AlarmLevel.ALARM, AlarmLevel.WARNING]
     mag = result.force_magnitude_n
-    for level, threshold, hold in ((AlarmLevel.WARNING, th.warn_force_n, th.warn_hold_s), (AlarmLevel.ALARM, th.alarm_force_n, th.alarm_hold_s)):
+    for level, threshold, hold in (
+        (AlarmLevel.WARNING, th.warn_force_n, th.warn_hold_s),
+        (AlarmLevel.ALARM, th.alarm_force_n, th.alarm_hold_s),
+    ):
         t_fired = next(t for lv, t in levels if lv is level)
         above = (mag > threshold) & result.flying
         # first sample after which the force has stayed above the level for the hold time

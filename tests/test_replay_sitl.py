@@ -16,10 +16,10 @@ import pytest
 
 os.environ.setdefault("MAVLINK20", "1")
 from pymavlink.dialects.v20 import ardupilotmega as mavlink  # noqa: E402
+from sitl_client import Client, fast_config  # noqa: E402
 
 from sitl.plant.wind import DragModel, ForceWind, RampForce  # noqa: E402
 from sitl.server import FakeAutopilot  # noqa: E402
-from sitl_client import Client, fast_config  # noqa: E402
 from stwind_companion.config import load_config, replace_in  # noqa: E402
 from stwind_companion.replay import replay_log  # noqa: E402
 from stwind_companion.replay.summary import summarize  # noqa: E402
@@ -95,7 +95,9 @@ def test_stale_hover_of_the_fake_is_learned_and_matters(sitl_tlog):
     learned = result.flight.hover_throttle / np.median(result.thrust_scale[result.flying])
     assert learned == pytest.approx(true_hover, rel=0.03)
     _, raw = truth_report(sitl_tlog, replace_in(CONFIG, "replay.learn_thrust_scale", False))
-    assert raw["rms_error_fraction"] > 0.05 > truth["rms_error_fraction"]  # docs/method.md#thrust-mapping: the scale error shows
+    assert (
+        raw["rms_error_fraction"] > 0.05 > truth["rms_error_fraction"]
+    )  # docs/method.md#thrust-mapping: the scale error shows
 
 
 @pytest.mark.parametrize("source", ["servo_output_raw", "vfr_hud"])

@@ -13,11 +13,11 @@ import threading
 
 import pytest
 import yaml
+from sitl_client import QUICK_BOOT
 
 from sitl.autopilot.params import PAPER_VEHICLE_AUTOPILOT
 from sitl.config import load_sitl_config
 from sitl.server import FakeAutopilot, free_port
-from sitl_client import QUICK_BOOT
 from stwind_companion.cli import main
 from stwind_companion.config import load_config
 from stwind_companion.service import check as check_module
@@ -34,11 +34,28 @@ def write_yaml(path, data) -> str:
 
 def test_check_passes_against_stwind_sitl(tmp_path):
     """The real thing: ``stwind-sitl`` and ``stwind-companion check`` as processes."""
-    sitl_cfg = write_yaml(tmp_path / "sitl.yaml", {"autopilot": {"guid_options": 8, "boot": QUICK_BOOT, **PAPER_VEHICLE_AUTOPILOT}})
-    companion_cfg = write_yaml(tmp_path / "companion.yaml", {"logging": {"log_dir": str(tmp_path / "logs")},
-                                                             "link": BUSY_MACHINE_LINK})
-    sitl = subprocess.Popen([sys.executable, "-m", "sitl.cli", "--connect", "udpin:127.0.0.1:0", "--speedup", str(SPEEDUP),
-                             "--config", sitl_cfg], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    sitl_cfg = write_yaml(
+        tmp_path / "sitl.yaml", {"autopilot": {"guid_options": 8, "boot": QUICK_BOOT, **PAPER_VEHICLE_AUTOPILOT}}
+    )
+    companion_cfg = write_yaml(
+        tmp_path / "companion.yaml", {"logging": {"log_dir": str(tmp_path / "logs")}, "link": BUSY_MACHINE_LINK}
+    )
+    sitl = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "sitl.cli",
+            "--connect",
+            "udpin:127.0.0.1:0",
+            "--speedup",
+            str(SPEEDUP),
+            "--config",
+            sitl_cfg,
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     try:
         port = int(re.search(r"port (\d+)", sitl.stdout.readline()).group(1))
         booted = threading.Event()
@@ -50,9 +67,25 @@ def test_check_passes_against_stwind_sitl(tmp_path):
 
         threading.Thread(target=watch_log, daemon=True).start()
         assert booted.wait(20.0)
-        done = subprocess.run([sys.executable, "-m", "stwind_companion.cli", "-q", "check", "--connect",
-                               f"udpout:127.0.0.1:{port}", "--config", companion_cfg, "--time-scale", str(SPEEDUP),
-                               "--json"], capture_output=True, text=True, timeout=60)
+        done = subprocess.run(
+            [
+                sys.executable,
+                "-m",
+                "stwind_companion.cli",
+                "-q",
+                "check",
+                "--connect",
+                f"udpout:127.0.0.1:{port}",
+                "--config",
+                companion_cfg,
+                "--time-scale",
+                str(SPEEDUP),
+                "--json",
+            ],
+            capture_output=True,
+            text=True,
+            timeout=60,
+        )
     finally:
         sitl.terminate()
         sitl.wait(10)
@@ -60,9 +93,22 @@ def test_check_passes_against_stwind_sitl(tmp_path):
     report = json.loads(done.stdout)
     status = {i["name"]: i["status"] for i in report["items"]}
     assert report["ok"] and set(status.values()) <= {PASS, INFO}
-    for name in ("interpreter", "config", "log folder", "heartbeat", "MAVLink version", "signing", "rate ATTITUDE",
-                 "rate LOCAL_POSITION_NED", "rate EKF_STATUS_REPORT", "EKF", "GUID_OPTIONS", "GUID_TIMEOUT",
-                 "loop latency", "ANGLE_MAX"):
+    for name in (
+        "interpreter",
+        "config",
+        "log folder",
+        "heartbeat",
+        "MAVLink version",
+        "signing",
+        "rate ATTITUDE",
+        "rate LOCAL_POSITION_NED",
+        "rate EKF_STATUS_REPORT",
+        "EKF",
+        "GUID_OPTIONS",
+        "GUID_TIMEOUT",
+        "loop latency",
+        "ANGLE_MAX",
+    ):
         assert status[name] == PASS, name
     detail = {i["name"]: i["detail"] for i in report["items"]}
     measured = float(detail["rate LOCAL_POSITION_NED"].split(" Hz")[0])
@@ -87,8 +133,13 @@ BUSY_MACHINE_LINK = {"latency_max_s": 0.15}
 
 def check(tmp_path, companion: dict, url: str):
     companion = {"logging": {"log_dir": str(tmp_path / "logs")}, "link": BUSY_MACHINE_LINK, **companion}
-    return run_check(write_yaml(tmp_path / "companion.yaml", companion), url, time_scale=SPEEDUP,
-                     heartbeat_timeout_s=3.0, rate_window_s=1.0)
+    return run_check(
+        write_yaml(tmp_path / "companion.yaml", companion),
+        url,
+        time_scale=SPEEDUP,
+        heartbeat_timeout_s=3.0,
+        rate_window_s=1.0,
+    )
 
 
 def check_fake(tmp_path, autopilot: dict, companion: dict | None = None):
@@ -109,30 +160,79 @@ def key_file(tmp_path, mode: int, key_hex: str = KEY_HEX) -> str:
 
 # (autopilot overrides, companion overrides or a function of tmp_path, {failing item: (detail text, fix text)})
 CASES = {
-    "GUID_OPTIONS missing bit 3": ({"guid_options": 0}, {}, {
-        "GUID_OPTIONS": ("GUID_OPTIONS is 0: without bit 3 (value 8) ArduCopter reads SET_ATTITUDE_TARGET.thrust as a "
-                         "climb rate", "set GUID_OPTIONS to 8 on the autopilot")}),
-    "wrong sysid": ({"sysid": 2}, {}, {
-        "heartbeat": ("no HEARTBEAT from sysid 1", "SYSID_THISMAV before 4.7) = mavlink.target_system")}),
-    "unhealthy EKF": ({"faults": {"ekf_unhealthy_start_s": 0.0, "ekf_unhealthy_duration_s": 1000.0}}, {}, {
-        "EKF": ("missing VELOCITY_HORIZ|POS_HORIZ_REL|POS_HORIZ_ABS|PRED_POS_HORIZ_REL|PRED_POS_HORIZ_ABS; variance "
-                "velocity 1.50, horizontal position 1.50 not below FS_EKF_THRESH 0.8", "wait for a 3D GPS fix"),
-        "rate LOCAL_POSITION_NED": ("0.0 Hz of 50 Hz", "only once the EKF has a position")}),
-    "world-readable key": ({"signing_key_hex": KEY_HEX}, lambda p: {"mavlink": {"signing_key_file": key_file(p, 0o644)}}, {
-        "signing key": ("readable by other users (mode 644)", "chmod 600")}),
-    "key of another vehicle": ({"signing_key_hex": KEY_HEX},
-                               lambda p: {"mavlink": {"signing_key_file": key_file(p, 0o600, "a5" * 32)}}, {
-        "heartbeat": ("no HEARTBEAT from sysid 1", "SYSID_THISMAV")}),
-    "autopilot signs, companion does not": ({"signing_key_hex": KEY_HEX}, {}, {
-        "signing": ("the autopilot signs its messages", "set mavlink.signing_key_file")}),
-    "slow link": ({"faults": {"latency_s": 0.2}}, {}, {
-        "loop latency": ("limit link.latency_max_s 150 ms: the laws would limit-cycle", "use a faster link")}),
-    "fixed alarm level at ANGLE_MAX 30 deg": ({"angle_max_deg": 30.0}, {"alarm": {"warn_force_n": 5.5, "alarm_force_n": 6.5}}, {
-        "ANGLE_MAX": ("30 deg: LAND holds 5.9 N", "raise ANGLE_MAX to 41 deg")}),
-    "alarm fraction above 75 %": ({}, {"alarm": {"alarm_fraction": 0.8}}, {
-        "ANGLE_MAX": ("wind alarm at 8.24 N = 80 % of it (alarm.alarm_fraction 0.8)", "set alarm.alarm_fraction to 0.75")}),
-    "ANGLE_MAX above the companion's tilt limit": ({"angle_max_deg": 60.0}, {}, {
-        "ANGLE_MAX": ("above the 8.6 N the companion itself holds at limits.angle_max_deg 40", "raise limits.angle_max_deg to 48")}),
+    "GUID_OPTIONS missing bit 3": (
+        {"guid_options": 0},
+        {},
+        {
+            "GUID_OPTIONS": (
+                "GUID_OPTIONS is 0: without bit 3 (value 8) ArduCopter reads SET_ATTITUDE_TARGET.thrust as a "
+                "climb rate",
+                "set GUID_OPTIONS to 8 on the autopilot",
+            )
+        },
+    ),
+    "wrong sysid": (
+        {"sysid": 2},
+        {},
+        {"heartbeat": ("no HEARTBEAT from sysid 1", "SYSID_THISMAV before 4.7) = mavlink.target_system")},
+    ),
+    "unhealthy EKF": (
+        {"faults": {"ekf_unhealthy_start_s": 0.0, "ekf_unhealthy_duration_s": 1000.0}},
+        {},
+        {
+            "EKF": (
+                "missing VELOCITY_HORIZ|POS_HORIZ_REL|POS_HORIZ_ABS|PRED_POS_HORIZ_REL|PRED_POS_HORIZ_ABS; variance "
+                "velocity 1.50, horizontal position 1.50 not below FS_EKF_THRESH 0.8",
+                "wait for a 3D GPS fix",
+            ),
+            "rate LOCAL_POSITION_NED": ("0.0 Hz of 50 Hz", "only once the EKF has a position"),
+        },
+    ),
+    "world-readable key": (
+        {"signing_key_hex": KEY_HEX},
+        lambda p: {"mavlink": {"signing_key_file": key_file(p, 0o644)}},
+        {"signing key": ("readable by other users (mode 644)", "chmod 600")},
+    ),
+    "key of another vehicle": (
+        {"signing_key_hex": KEY_HEX},
+        lambda p: {"mavlink": {"signing_key_file": key_file(p, 0o600, "a5" * 32)}},
+        {"heartbeat": ("no HEARTBEAT from sysid 1", "SYSID_THISMAV")},
+    ),
+    "autopilot signs, companion does not": (
+        {"signing_key_hex": KEY_HEX},
+        {},
+        {"signing": ("the autopilot signs its messages", "set mavlink.signing_key_file")},
+    ),
+    "slow link": (
+        {"faults": {"latency_s": 0.2}},
+        {},
+        {"loop latency": ("limit link.latency_max_s 150 ms: the laws would limit-cycle", "use a faster link")},
+    ),
+    "fixed alarm level at ANGLE_MAX 30 deg": (
+        {"angle_max_deg": 30.0},
+        {"alarm": {"warn_force_n": 5.5, "alarm_force_n": 6.5}},
+        {"ANGLE_MAX": ("30 deg: LAND holds 5.9 N", "raise ANGLE_MAX to 41 deg")},
+    ),
+    "alarm fraction above 75 %": (
+        {},
+        {"alarm": {"alarm_fraction": 0.8}},
+        {
+            "ANGLE_MAX": (
+                "wind alarm at 8.24 N = 80 % of it (alarm.alarm_fraction 0.8)",
+                "set alarm.alarm_fraction to 0.75",
+            )
+        },
+    ),
+    "ANGLE_MAX above the companion's tilt limit": (
+        {"angle_max_deg": 60.0},
+        {},
+        {
+            "ANGLE_MAX": (
+                "above the 8.6 N the companion itself holds at limits.angle_max_deg 40",
+                "raise limits.angle_max_deg to 48",
+            )
+        },
+    ),
 }
 
 
@@ -183,7 +283,9 @@ def test_check_fails_without_heartbeat_and_says_how_to_fix_it(tmp_path, capsys):
 
 
 def test_check_passes_on_a_signed_link_and_reports_host_problems_without_a_vehicle(tmp_path):
-    report = check_fake(tmp_path, {"signing_key_hex": KEY_HEX}, {"mavlink": {"signing_key_file": key_file(tmp_path, 0o600)}})
+    report = check_fake(
+        tmp_path, {"signing_key_hex": KEY_HEX}, {"mavlink": {"signing_key_file": key_file(tmp_path, 0o600)}}
+    )
     assert report.ok, report.text()
     assert report.item("signing").detail.startswith("signed with our key:")
     assert report.item("signing key").status == PASS
@@ -192,7 +294,9 @@ def test_check_passes_on_a_signed_link_and_reports_host_problems_without_a_vehic
     assert [i.name for i in bad.failures] == ["config"] and "alarm.alarm_force_n: must be > 0" in bad.failures[0].detail
     # A log folder that cannot be created (its parent is a file).
     (tmp_path / "afile").write_text("")
-    blocked = check(tmp_path, {"logging": {"log_dir": str(tmp_path / "afile" / "logs")}}, f"udpout:127.0.0.1:{free_port()}")
+    blocked = check(
+        tmp_path, {"logging": {"log_dir": str(tmp_path / "afile" / "logs")}}, f"udpout:127.0.0.1:{free_port()}"
+    )
     assert blocked.item("log folder").status == FAIL and "LogsDirectory=" in blocked.item("log folder").fix
 
 
@@ -215,8 +319,14 @@ def test_default_config_with_only_a_mass_passes_against_stock_arducopter(tmp_pat
     assert angle.startswith(f"30 deg: LAND holds {capacity:.1f} N") and "= 63 % of it" in angle
     profile = report.item("vehicle profile")
     assert profile.status == PASS
-    for shown in ("MOT_THST_HOVER 0.35", "MOT_HOVER_LEARN 2", "MOT_THST_EXPO 0.65", "MOT_SPIN_MIN 0.15", "MOT_SPIN_MAX 0.95",
-                  "implies thrust-to-weight 2.86"):
+    for shown in (
+        "MOT_THST_HOVER 0.35",
+        "MOT_HOVER_LEARN 2",
+        "MOT_THST_EXPO 0.65",
+        "MOT_SPIN_MIN 0.15",
+        "MOT_SPIN_MAX 0.95",
+        "implies thrust-to-weight 2.86",
+    ):
         assert shown in profile.detail, profile.detail
 
 
@@ -230,11 +340,18 @@ class _Params:
         return self.values.get(name)
 
 
-@pytest.mark.parametrize("hover, status, text", [
-    (0.9, FAIL, "implies thrust-to-weight 1.11 (max thrust 11.4 N) < 1.2"),
-    (0.6, PASS, "limits.thrust_max 18.9 N is above it (the autopilot caps the throttle at 1: vehicle.thrust_to_weight 1.67"),
-    (None, INFO, "no hover throttle"),
-])
+@pytest.mark.parametrize(
+    "hover, status, text",
+    [
+        (0.9, FAIL, "implies thrust-to-weight 1.11 (max thrust 11.4 N) < 1.2"),
+        (
+            0.6,
+            PASS,
+            "limits.thrust_max 18.9 N is above it (the autopilot caps the throttle at 1: vehicle.thrust_to_weight 1.67",
+        ),
+        (None, INFO, "no hover throttle"),
+    ],
+)
 def test_profile_against_the_autopilots_hover_throttle(hover, status, text):
     """A hover throttle implying thrust-to-weight < 1.2 contradicts the profile: FAIL with the fix."""
     report = CheckReport("test")

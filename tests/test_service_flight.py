@@ -19,16 +19,16 @@ import time
 
 import pytest
 import yaml
+from sitl_client import FAST_BOOT
+from test_service_notify import NotifyListener
 
 from sitl.autopilot.params import PAPER_VEHICLE_AUTOPILOT
-from sitl.server import FakeAutopilot
-from sitl_client import FAST_BOOT
-from stwind_companion.app.runner import Flight
 from sitl.config import load_sitl_config
+from sitl.server import FakeAutopilot
+from stwind_companion.app.runner import Flight
 from stwind_companion.config import load_config
 from stwind_companion.service import Notifier, ServiceRun
 from stwind_companion.service.notify import STATUS_MAX_CHARS
-from test_service_notify import NotifyListener
 
 MODES = {"LAND": 9, "BRAKE": 17, "LOITER": 5, "GUIDED": 4}
 MDWE_RUN = """
@@ -44,8 +44,12 @@ EXPECTED_STATES = ["WAITING_HEALTHY", "ENGAGING", "TAKEOFF", "TRACKING", "LANDIN
 def companion_overrides(**sections) -> dict:
     """What the companion's config file holds: auto engage, GUID_OPTIONS set, a short hover."""
     # (at a speed-up a stall of a busy test machine counts several times in the loop latency)
-    out = {"supervisor": {"engage": "auto"}, "mavlink": {"set_guid_options": True},
-           "mission": {"name": "hover", "hover": {"duration_s": 3.0}}, "link": {"latency_max_s": 0.3}}
+    out = {
+        "supervisor": {"engage": "auto"},
+        "mavlink": {"set_guid_options": True},
+        "mission": {"name": "hover", "hover": {"duration_s": 3.0}},
+        "link": {"latency_max_s": 0.3},
+    }
     for name, values in sections.items():
         out.setdefault(name, {}).update(values)
     return out
@@ -63,10 +67,12 @@ class InProcess:
     def __init__(self, tmp_path, companion: dict, notify_env: dict | None = None, *, airborne=False, speedup=None):
         self.config, plant = config_for(companion)
         lockstep = speedup is None
-        self.fa = FakeAutopilot(plant, ["udpin:127.0.0.1:0"], lockstep=lockstep, speedup=speedup,
-                                airborne=airborne).start()
-        self.flight = Flight(self.config, url=f"udpout:127.0.0.1:{self.fa.port}", log_dir=tmp_path / "logs",
-                             time_scale=speedup or 1.0)
+        self.fa = FakeAutopilot(
+            plant, ["udpin:127.0.0.1:0"], lockstep=lockstep, speedup=speedup, airborne=airborne
+        ).start()
+        self.flight = Flight(
+            self.config, url=f"udpout:127.0.0.1:{self.fa.port}", log_dir=tmp_path / "logs", time_scale=speedup or 1.0
+        )
         self.service = ServiceRun(self.config, self.flight, Notifier(notify_env or {}))
         self.code = None
 
@@ -109,7 +115,9 @@ def test_notifications_in_order_and_watchdog_pings_while_flying(tmp_path):
     """READY after connect, STATUS per state, WATCHDOG at least twice per WatchdogSec, STOPPING last."""
     listener, address = NotifyListener.on_path(tmp_path)
     watchdog_s = 0.5
-    run = InProcess(tmp_path, companion_overrides(), {"NOTIFY_SOCKET": address, "WATCHDOG_USEC": str(int(watchdog_s * 1e6))})
+    run = InProcess(
+        tmp_path, companion_overrides(), {"NOTIFY_SOCKET": address, "WATCHDOG_USEC": str(int(watchdog_s * 1e6))}
+    )
     assert run.fly() == 0
     messages = listener.close()
     others = listener.non_watchdog()
@@ -124,8 +132,10 @@ def test_notifications_in_order_and_watchdog_pings_while_flying(tmp_path):
     gaps = [b - a for a, b in zip([ready_t, *pings], [*pings, stop_t])]
     wall_s = stop_t - ready_t
     sim_s = run.fa.firmware.time_boot_s
-    print(f"\n{len(pings)} pings over {wall_s:.2f} s wall ({sim_s:.1f} s simulated), largest gap {max(gaps) * 1000:.0f} ms"
-          f" for WatchdogSec {watchdog_s} s")
+    print(
+        f"\n{len(pings)} pings over {wall_s:.2f} s wall ({sim_s:.1f} s simulated), largest gap {max(gaps) * 1000:.0f} ms"
+        f" for WatchdogSec {watchdog_s} s"
+    )
     assert max(gaps) <= watchdog_s / 2  # at least two pings in every WatchdogSec window
     assert len(pings) >= 2 * wall_s / watchdog_s - 1
     assert run.summary["outcome"]["landed_disarmed"]
@@ -143,15 +153,22 @@ def hardened_companion() -> list[str]:
 def test_sigterm_mid_flight_requests_land_confirms_it_and_exits_0(tmp_path):
     """``stwind-companion run`` in a subprocess, as systemd starts it (NOTIFY_SOCKET, WATCHDOG_USEC,
     and MemoryDenyWriteExecute's restriction where the kernel has it); SIGTERM while TRACKING."""
-    companion = companion_overrides(mission={"hover": {"duration_s": 120.0}}, logging={"log_dir": str(tmp_path / "logs")})
+    companion = companion_overrides(
+        mission={"hover": {"duration_s": 120.0}}, logging={"log_dir": str(tmp_path / "logs")}
+    )
     cfg_file = tmp_path / "config.yaml"
     cfg_file.write_text(yaml.safe_dump(companion))
     config, plant = config_for(companion)
     listener, address = NotifyListener.abstract()
     fa = FakeAutopilot(plant, ["udpin:127.0.0.1:0"], lockstep=True).start()
     env = dict(os.environ, NOTIFY_SOCKET=address, WATCHDOG_USEC="5000000")
-    proc = subprocess.Popen([*hardened_companion(), "run", "--connect", f"udpout:127.0.0.1:{fa.port}",
-                             "--config", str(cfg_file)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+    proc = subprocess.Popen(
+        [*hardened_companion(), "run", "--connect", f"udpout:127.0.0.1:{fa.port}", "--config", str(cfg_file)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=env,
+    )
     try:
         assert listener.wait_for("STATUS=TRACKING", 60.0), listener.non_watchdog()
         t_tracking = fa.firmware.time_boot_s
@@ -177,15 +194,19 @@ def test_sigterm_mid_flight_requests_land_confirms_it_and_exits_0(tmp_path):
     stopping = [m for m in others if m.startswith("STOPPING=1")]
     assert stopping == ["STOPPING=1\nSTATUS=STW stopping (SIGTERM received): LAND requested"]
     assert others.index(stopping[0]) > others.index(next(m for m in others if m.startswith("STATUS=TRACKING")))
-    assert others[-2:] == ["STATUS=LANDING: service stopping (SIGTERM received)",
-                           "STATUS=DONE: service stopped (SIGTERM received): LAND confirmed"]
+    assert others[-2:] == [
+        "STATUS=LANDING: service stopping (SIGTERM received)",
+        "STATUS=DONE: service stopped (SIGTERM received): LAND confirmed",
+    ]
     print(f"\nSIGTERM -> LAND confirmed -> exit 0 in {exit_wall_s:.2f} s wall")
     assert exit_wall_s < 10.0
 
 
 @pytest.mark.parametrize("ekf_lost", [False, True], ids=["brake", "brake-refused-land"])
 def test_exit_mode_brake_and_its_land_fallback(tmp_path, ekf_lost):
-    run = InProcess(tmp_path, companion_overrides(mission={"hover": {"duration_s": 60.0}}, service={"exit_mode": "BRAKE"}))
+    run = InProcess(
+        tmp_path, companion_overrides(mission={"hover": {"duration_s": 60.0}}, service={"exit_mode": "BRAKE"})
+    )
 
     def stop():
         if ekf_lost:  # BRAKE needs a position estimate (ArduCopter's requires_GPS)
@@ -208,8 +229,9 @@ def test_exit_mode_brake_and_its_land_fallback(tmp_path, ekf_lost):
 
 
 def test_exit_mode_not_confirmed_with_the_link_down_exits_1(tmp_path):
-    run = InProcess(tmp_path, companion_overrides(mission={"hover": {"duration_s": 60.0}},
-                                                   service={"exit_confirm_timeout_s": 1.0}))
+    run = InProcess(
+        tmp_path, companion_overrides(mission={"hover": {"duration_s": 60.0}}, service={"exit_confirm_timeout_s": 1.0})
+    )
     fa = run.fa
     run.after_tracking(25, lambda: fa.faults.cut_link(fa.firmware.time_boot_s, 1000.0))
 
@@ -226,8 +248,12 @@ def test_exit_mode_not_confirmed_with_the_link_down_exits_1(tmp_path):
 @pytest.mark.parametrize("engage, policy", [("on_guided", "LAND"), ("auto", "BRAKE")])
 def test_restart_in_flight_applies_the_policy_and_never_reengages(tmp_path, engage, policy):
     """Started with the vehicle armed and flying in GUIDED: policy mode, no setpoint ever."""
-    run = InProcess(tmp_path, companion_overrides(supervisor={"engage": engage}, service={"on_restart_in_flight": policy}),
-                    airborne=True, speedup=10.0)
+    run = InProcess(
+        tmp_path,
+        companion_overrides(supervisor={"engage": engage}, service={"on_restart_in_flight": policy}),
+        airborne=True,
+        speedup=10.0,
+    )
     fa = run.fa
     assert fa.firmware.armed and fa.firmware.mode == MODES["GUIDED"]
 
@@ -257,7 +283,9 @@ def test_run_refuses_to_start_with_a_key_file_others_can_read(tmp_path, capsys, 
     key.write_text("5a" * 32 + "\n")
     key.chmod(0o644)
     cfg = tmp_path / "config.yaml"
-    cfg.write_text(yaml.safe_dump({"mavlink": {"signing_key_file": str(key)}, "logging": {"log_dir": str(tmp_path / "logs")}}))
+    cfg.write_text(
+        yaml.safe_dump({"mavlink": {"signing_key_file": str(key)}, "logging": {"log_dir": str(tmp_path / "logs")}})
+    )
     listener, address = NotifyListener.on_path(tmp_path)
     monkeypatch.setenv("NOTIFY_SOCKET", address)
     from stwind_companion.cli import main

@@ -26,12 +26,12 @@ class NotifyListener:
         self._thread.start()
 
     @classmethod
-    def on_path(cls, tmp_path) -> tuple["NotifyListener", str]:
+    def on_path(cls, tmp_path) -> tuple[NotifyListener, str]:
         path = str(tmp_path / "notify.sock")
         return cls(path), path
 
     @classmethod
-    def abstract(cls) -> tuple["NotifyListener", str]:
+    def abstract(cls) -> tuple[NotifyListener, str]:
         name = f"stwind-test-{uuid.uuid4().hex}"
         return cls(b"\0" + name.encode()), "@" + name
 
@@ -39,7 +39,7 @@ class NotifyListener:
         while not self._stop.is_set():
             try:
                 data = self.sock.recv(65536)
-            except socket.timeout:
+            except TimeoutError:
                 continue
             except OSError:
                 return
@@ -110,14 +110,17 @@ def test_watchdog_pings_at_a_quarter_of_the_period_by_the_wall_clock(tmp_path):
     assert len(listener.pings()) == 12
 
 
-@pytest.mark.parametrize("env, expected", [
-    ({"WATCHDOG_USEC": "5000000"}, 5.0),
-    ({"WATCHDOG_USEC": "5000000", "WATCHDOG_PID": str(os.getpid())}, 5.0),
-    ({"WATCHDOG_USEC": "5000000", "WATCHDOG_PID": str(os.getpid() + 1)}, None),  # meant for another process
-    ({"WATCHDOG_USEC": "0"}, None),
-    ({"WATCHDOG_USEC": "soon"}, None),
-    ({}, None),
-])
+@pytest.mark.parametrize(
+    "env, expected",
+    [
+        ({"WATCHDOG_USEC": "5000000"}, 5.0),
+        ({"WATCHDOG_USEC": "5000000", "WATCHDOG_PID": str(os.getpid())}, 5.0),
+        ({"WATCHDOG_USEC": "5000000", "WATCHDOG_PID": str(os.getpid() + 1)}, None),  # meant for another process
+        ({"WATCHDOG_USEC": "0"}, None),
+        ({"WATCHDOG_USEC": "soon"}, None),
+        ({}, None),
+    ],
+)
 def test_watchdog_period_from_the_environment(tmp_path, env, expected):
     n = Notifier({"NOTIFY_SOCKET": str(tmp_path / "x.sock"), **env})
     assert n.watchdog_period_s == (pytest.approx(expected) if expected is not None else None)

@@ -15,8 +15,8 @@ from pathlib import Path
 
 import pytest
 
-from stwind_companion.config import load_config
 from stwind_companion.app.runner import POLL_S
+from stwind_companion.config import load_config
 from stwind_companion.service.notify import PINGS_PER_WATCHDOG_PERIOD
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -80,8 +80,12 @@ def test_unit_exposure_is_low_in_systemd_analyze_security(tmp_path):
     probe = subprocess.run([tool, "security", "--help"], capture_output=True, text=True)
     if "--offline" not in probe.stdout:
         pytest.skip("this systemd-analyze has no `security --offline` (systemd < 250)")
-    done = subprocess.run([tool, "security", "--offline=true", "--threshold=20", str(unit_copy(tmp_path))],
-                          capture_output=True, text=True, timeout=60)
+    done = subprocess.run(
+        [tool, "security", "--offline=true", "--threshold=20", str(unit_copy(tmp_path))],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     score = re.search(r"Overall exposure level for \S+: (\d+\.\d)", done.stdout)
     assert score, done.stdout + done.stderr
     print(f"\nsystemd-analyze security: exposure {score[1]} (0 = fully confined, 10 = exposed)")
@@ -97,9 +101,16 @@ def test_unit_settings_match_the_service_behaviour():
     assert not [k for k in e if k in ("Unit.Requires", "Unit.BindsTo", "Unit.Requisite")]  # never tied to ArduCopter
     assert one(e, "Service.User") == "stwind" and one(e, "Service.SupplementaryGroups") == "dialout"
     assert one(e, "Service.StateDirectory") == one(e, "Service.LogsDirectory") == "stwind-companion"
-    for key, value in {"NoNewPrivileges": "yes", "ProtectSystem": "strict", "ProtectHome": "yes", "PrivateTmp": "yes",
-                       "PrivateDevices": "no", "CapabilityBoundingSet": "", "SystemCallFilter": "@system-service",
-                       "RestrictAddressFamilies": "AF_UNIX AF_INET AF_INET6"}.items():
+    for key, value in {
+        "NoNewPrivileges": "yes",
+        "ProtectSystem": "strict",
+        "ProtectHome": "yes",
+        "PrivateTmp": "yes",
+        "PrivateDevices": "no",
+        "CapabilityBoundingSet": "",
+        "SystemCallFilter": "@system-service",
+        "RestrictAddressFamilies": "AF_UNIX AF_INET AF_INET6",
+    }.items():
         assert value in e[f"Service.{key}"], key
     assert "char-ttyAMA rw" in e["Service.DeviceAllow"]  # the Pi's UART for a serial link
     # The stop timeout leaves room to confirm the exit mode.

@@ -10,15 +10,21 @@ from __future__ import annotations
 import math
 
 import pytest
-
 from sitl_client import fast_config
+
 from sitl.autopilot import Firmware, Mode, ParameterWind
-from sitl.autopilot.guided import AttitudeTarget, PositionTarget, Rejected, decode_attitude_target, decode_position_target
+from sitl.autopilot.guided import (
+    AttitudeTarget,
+    PositionTarget,
+    Rejected,
+    decode_attitude_target,
+    decode_position_target,
+)
 from sitl.autopilot.motors import angle_boost
 from sitl.autopilot.params import AutopilotParameters
+from sitl.config import load_sitl_config
 from sitl.plant import SimulatedQuadrotor
 from stwind_companion import frames
-from sitl.config import load_sitl_config
 
 LEVEL = (1.0, 0.0, 0.0, 0.0)
 
@@ -60,10 +66,18 @@ def test_position_target_decoding_frames_and_masks():
     # BODY_OFFSET_NED: 1 m forward while heading east is 1 m east of the vehicle.
     body = decode_position_target(0b110111111000, 9, (1.0, 0.0, 0.0), (0, 0, 0), (0, 0, 0), 0.0, 0.0, here, yaw)
     assert body.position_ned == pytest.approx((10.0, 21.0, -2.0))
-    assert isinstance(decode_position_target(0b110000111000, 1, (1, 2, 3), (0, 0, 0), (0, 0, 0), 0, 0, here, yaw), Rejected)
-    assert isinstance(decode_position_target(2048, 6, (1, 2, 3), (0, 0, 0), (0, 0, 0), 0, 0, here, yaw), Rejected)  # global frame
-    assert isinstance(decode_position_target(0b110111111111, 1, (0, 0, 0), (0, 0, 0), (0, 0, 0), 0, 0, here, yaw), Rejected)
-    assert isinstance(decode_position_target(2048, 1, (math.inf, 0, 0), (0, 0, 0), (0, 0, 0), 0, 0, here, yaw), Rejected)
+    assert isinstance(
+        decode_position_target(0b110000111000, 1, (1, 2, 3), (0, 0, 0), (0, 0, 0), 0, 0, here, yaw), Rejected
+    )
+    assert isinstance(
+        decode_position_target(2048, 6, (1, 2, 3), (0, 0, 0), (0, 0, 0), 0, 0, here, yaw), Rejected
+    )  # global frame
+    assert isinstance(
+        decode_position_target(0b110111111111, 1, (0, 0, 0), (0, 0, 0), (0, 0, 0), 0, 0, here, yaw), Rejected
+    )
+    assert isinstance(
+        decode_position_target(2048, 1, (math.inf, 0, 0), (0, 0, 0), (0, 0, 0), 0, 0, here, yaw), Rejected
+    )
 
 
 def test_parameters_units_ranges_and_listeners():
@@ -87,7 +101,9 @@ def test_parameters_units_ranges_and_listeners():
 def test_angle_boost_as_arducopter():
     assert angle_boost(0.5, 0.0, 1.0) == 0.5
     assert angle_boost(0.5, math.radians(60.0), 0.5) == pytest.approx(1.0)
-    assert angle_boost(0.3, math.radians(30.0), math.cos(math.radians(30.0))) == pytest.approx(0.3 / math.cos(math.radians(30.0)))
+    assert angle_boost(0.3, math.radians(30.0), math.cos(math.radians(30.0))) == pytest.approx(
+        0.3 / math.cos(math.radians(30.0))
+    )
     assert angle_boost(0.05, math.radians(89.0), 1.0) == pytest.approx(0.5)  # cos clamped at 0.1
     assert angle_boost(0.5, 0.0, 0.05) == pytest.approx(0.25)  # inverted factor 10 cos(actual tilt)
     assert angle_boost(0.5, math.radians(40.0), 0.5, enabled=False) == 0.5
@@ -96,7 +112,9 @@ def test_angle_boost_as_arducopter():
 def _vehicle(wind=None, airborne=True):
     cfg = fast_config()
     wind = wind if wind is not None else ParameterWind(cfg)
-    quad = SimulatedQuadrotor(cfg, wind, noise=False, seed=1, initial_position_ned=(0.0, 0.0, -2.0), on_ground=not airborne)
+    quad = SimulatedQuadrotor(
+        cfg, wind, noise=False, seed=1, initial_position_ned=(0.0, 0.0, -2.0), on_ground=not airborne
+    )
     fw = Firmware(cfg, quad, airborne=airborne)
     wind.attach(fw.params)
     return fw, quad, wind

@@ -28,8 +28,22 @@ def _ready_ports(proc, count: int, timeout_s: float = 20.0) -> list[int]:
 
 
 def test_cli_serves_mavlink_and_exits_cleanly_on_sigint():
-    cmd = [sys.executable, "-m", "sitl.cli", "--connect", "udpin:127.0.0.1:0", "--connect", "tcpin:127.0.0.1:0",
-           "--speedup", "5", "--airborne", "--wind-force", "2", "--wind-dir-deg", "0"]
+    cmd = [
+        sys.executable,
+        "-m",
+        "sitl.cli",
+        "--connect",
+        "udpin:127.0.0.1:0",
+        "--connect",
+        "tcpin:127.0.0.1:0",
+        "--speedup",
+        "5",
+        "--airborne",
+        "--wind-force",
+        "2",
+        "--wind-dir-deg",
+        "0",
+    ]
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         ports = _ready_ports(proc, 2)
@@ -52,8 +66,20 @@ def test_cli_serves_mavlink_and_exits_cleanly_on_sigint():
 
 
 def test_cli_bad_arguments_give_one_line_errors():
-    bad = subprocess.run([sys.executable, "-m", "sitl.cli", "--connect", "udpin:127.0.0.1:0", "--home", "1,2"], capture_output=True, text=True, timeout=30)
+    bad = subprocess.run(
+        [sys.executable, "-m", "sitl.cli", "--connect", "udpin:127.0.0.1:0", "--home", "1,2"],
+        capture_output=True,
+        text=True,
+        timeout=30,
+    )
     assert bad.returncode == 2 and "expected LAT,LON,ALT" in bad.stderr
-    key = subprocess.run([sys.executable, "-m", "sitl.cli", "--connect", "udpin:127.0.0.1:0", "--signing-key", "abc"], capture_output=True, text=True, timeout=30)
-    assert key.returncode == 2 and key.stderr.strip().splitlines()[-1].startswith("stwind-sitl: error: autopilot.signing_key_hex")
+    key = subprocess.run(
+        [sys.executable, "-m", "sitl.cli", "--connect", "udpin:127.0.0.1:0", "--signing-key", "abc"],
+        capture_output=True,
+        text=True,
+        timeout=30,
+    )
+    assert key.returncode == 2 and key.stderr.strip().splitlines()[-1].startswith(
+        "stwind-sitl: error: autopilot.signing_key_hex"
+    )
     assert "Traceback" not in key.stderr

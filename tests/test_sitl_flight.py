@@ -10,12 +10,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from sitl_client import Client, fast_config, fly, latest, mavlink
+
 from sitl.autopilot import ParameterWind
+from sitl.config import load_sitl_config
 from sitl.server import FakeAutopilot
 from stwind_companion import frames
-from sitl.config import load_sitl_config
 from stwind_companion.trajectory import Circle
 
 LEVEL = (1.0, 0.0, 0.0, 0.0)
@@ -97,10 +97,16 @@ def test_tilt_accelerates_in_the_right_ned_direction(hovering):
 def test_malformed_targets_make_it_hold(hovering):
     fa, c = hovering
     _stream(c, 1.0, q_euler(pitch_deg=-10.0), 0.5)
-    for mask, q in ((64, LEVEL), (0b011, LEVEL), (7, (0.9, 0.0, 0.0, 0.0))):  # THROTTLE_IGNORE, partial rates, non-unit q
+    for mask, q in (
+        (64, LEVEL),
+        (0b011, LEVEL),
+        (7, (0.9, 0.0, 0.0, 0.0)),
+    ):  # THROTTLE_IGNORE, partial rates, non-unit q
         before = fa.firmware.rejected_targets
         c.attitude(q, 0.5, mask)
-        assert c.wait_heartbeat(lambda m: fa.firmware.rejected_targets == before + 1 and m.base_mode & 8, 3.0) is not None
+        assert (
+            c.wait_heartbeat(lambda m: fa.firmware.rejected_targets == before + 1 and m.base_mode & 8, 3.0) is not None
+        )
     t0 = fa.firmware.time_boot_s
     fa.wait_sim_time(t0 + 6.0, 10.0)
     samples = [latest(c, "LOCAL_POSITION_NED") for _ in range(3)]
@@ -147,7 +153,11 @@ def _circle_errors(samples, circle):
     a = np.array(rows)
     e = np.hypot(a[:, 1], a[:, 2])
     steady = a[:, 0] > 15.0
-    return {"mse_x": float(np.mean(a[:, 1] ** 2)), "mse_y": float(np.mean(a[:, 2] ** 2)), "steady_rmse": float(np.sqrt(np.mean(e[steady] ** 2)))}
+    return {
+        "mse_x": float(np.mean(a[:, 1] ** 2)),
+        "mse_y": float(np.mean(a[:, 2] ** 2)),
+        "steady_rmse": float(np.sqrt(np.mean(e[steady] ** 2))),
+    }
 
 
 def _fly_circle(fa, c, on_sample=None):
@@ -182,13 +192,17 @@ def test_paper_circle_spec_scenario_5n_ramp(capsys):
     # The ramp pushes the PID cascade off by over a metre (real ArduCopter was only
     # measured in steady wind): MSE y is dominated by it; steady state is comparable.
     assert 0.02 < figures["mse_y"] < 0.3 and figures["mse_x"] < 0.03
-    assert figures["steady_rmse"] == pytest.approx(REAL_ARDUCOPTER_CIRCLE[9.2][1]["steady_rmse"], rel=0.5)  # 26 deg of lean
+    assert figures["steady_rmse"] == pytest.approx(
+        REAL_ARDUCOPTER_CIRCLE[9.2][1]["steady_rmse"], rel=0.5
+    )  # 26 deg of lean
 
 
 _CIRCLES: dict = {}
-CALM_Y_GAP = ("calm: the fake flies 2.0 cm behind and 2.9 cm outside the circle where the real "
-              "one flies 4.3 / 4.2 cm (its velocity loop lags 45 ms on the circle, the fake's 21 ms; "
-              "drag and PSC gains are the same): MSE y 0.0009 vs 0.0020")
+CALM_Y_GAP = (
+    "calm: the fake flies 2.0 cm behind and 2.9 cm outside the circle where the real "
+    "one flies 4.3 / 4.2 cm (its velocity loop lags 45 ms on the circle, the fake's 21 ms; "
+    "drag and PSC gains are the same): MSE y 0.0009 vs 0.0020"
+)
 
 
 def _native_circle(wind_m_s: float) -> tuple[float, dict]:
@@ -211,10 +225,16 @@ def _native_circle(wind_m_s: float) -> tuple[float, dict]:
     return _CIRCLES[wind_m_s]
 
 
-@pytest.mark.parametrize("wind_m_s, key", [
-    pytest.param(w, k, marks=pytest.mark.xfail(strict=True, reason=CALM_Y_GAP)) if (w, k) == (0.0, "mse_y") else (w, k)
-    for w in sorted(REAL_ARDUCOPTER_CIRCLE) for k in ("tilt", "mse_x", "mse_y", "steady_rmse")
-])
+@pytest.mark.parametrize(
+    "wind_m_s, key",
+    [
+        pytest.param(w, k, marks=pytest.mark.xfail(strict=True, reason=CALM_Y_GAP))
+        if (w, k) == (0.0, "mse_y")
+        else (w, k)
+        for w in sorted(REAL_ARDUCOPTER_CIRCLE)
+        for k in ("tilt", "mse_x", "mse_y", "steady_rmse")
+    ],
+)
 def test_paper_circle_matches_real_arducopter(wind_m_s, key):
     """ArduCopter's own position controller flying the circle with position targets on
     the fake, within 50 % of the real firmware's figures (the hold tilt within 1.5 deg).
@@ -251,4 +271,6 @@ def test_lockstep_is_fast_and_repeatable_and_speedup_is_paced(capsys):
         speedup_rtf = (fa.firmware.time_boot_s - t0) / (time.perf_counter() - w0)
     assert speedup_rtf == pytest.approx(10.0, rel=0.15)
     with capsys.disabled():
-        print(f"\nreal-time factors: lock-step {40.0 / wall:.1f}x (40 s in {wall:.2f} s wall, companion at 50 Hz), speed-up 10 -> {speedup_rtf:.2f}x")
+        print(
+            f"\nreal-time factors: lock-step {40.0 / wall:.1f}x (40 s in {wall:.2f} s wall, companion at 50 Hz), speed-up 10 -> {speedup_rtf:.2f}x"
+        )

@@ -10,8 +10,16 @@ from sitl.autopilot.modes import MODES, FlightMode, Mode, mode_from_number
 
 
 def test_one_class_per_copter_mode_number():
-    assert {int(m): m.name for m in Mode} == {0: "STABILIZE", 2: "ALT_HOLD", 4: "GUIDED", 5: "LOITER", 6: "RTL", 9: "LAND",
-                                              17: "BRAKE", 20: "GUIDED_NOGPS"}
+    assert {int(m): m.name for m in Mode} == {
+        0: "STABILIZE",
+        2: "ALT_HOLD",
+        4: "GUIDED",
+        5: "LOITER",
+        6: "RTL",
+        9: "LAND",
+        17: "BRAKE",
+        20: "GUIDED_NOGPS",
+    }
     assert set(MODES) == set(Mode) and len(set(MODES.values())) == len(Mode)
     for number, cls in MODES.items():
         assert issubclass(cls, FlightMode) and cls.number is number
@@ -34,6 +42,12 @@ def test_per_mode_answers_are_arducopters():
     }
     for mode, answers in expected.items():
         cls = MODES[mode]
-        got = (cls.requires_position, cls.allows_arming, cls.uses_position_controller, cls.is_guided, cls.has_user_takeoff,
-               cls.requires_home)
+        got = (
+            cls.requires_position,
+            cls.allows_arming,
+            cls.uses_position_controller,
+            cls.is_guided,
+            cls.has_user_takeoff,
+            cls.requires_home,
+        )
         assert got == answers, mode.name

@@ -11,8 +11,8 @@ import random
 import time
 
 import pytest
-
 from sitl_client import FAST_BOOT, Client, fast_config, mavlink
+
 from sitl.autopilot.sim_wind import WIND_START_DELAY_S
 from sitl.server import FakeAutopilot
 from stwind_companion import frames
@@ -40,7 +40,11 @@ def test_heartbeat_identity_and_nothing_streamed_until_asked():
         c = Client(fa.port)
         hb = c.wait_heartbeat(lambda m: m.system_status == mavlink.MAV_STATE_STANDBY)
         assert hb is not None
-        assert (hb.type, hb.autopilot, hb.custom_mode) == (mavlink.MAV_TYPE_QUADROTOR, mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA, 0)
+        assert (hb.type, hb.autopilot, hb.custom_mode) == (
+            mavlink.MAV_TYPE_QUADROTOR,
+            mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA,
+            0,
+        )
         assert hb.base_mode & 0b1010001 == 0b1010001 and not hb.base_mode & 128  # 1|16|64, disarmed
         assert (hb.get_srcSystem(), hb.get_srcComponent()) == (1, 1)
         assert c.conn.flightmode == "STABILIZE" and not c.conn.motors_armed()
@@ -52,7 +56,10 @@ def test_heartbeat_identity_and_nothing_streamed_until_asked():
             m = c.recv(timeout_s=0.05)
             if m is not None:
                 seen.add(m.get_type())
-        assert seen <= {"HEARTBEAT", "STATUSTEXT", "TIMESYNC", "GPS_GLOBAL_ORIGIN", "HOME_POSITION"} and "HEARTBEAT" in seen
+        assert (
+            seen <= {"HEARTBEAT", "STATUSTEXT", "TIMESYNC", "GPS_GLOBAL_ORIGIN", "HOME_POSITION"}
+            and "HEARTBEAT" in seen
+        )
         c.close()
 
 
@@ -71,7 +78,10 @@ def test_mode_changes_acks_and_texts(vehicle):
     assert c.command(12345) == mavlink.MAV_RESULT_UNSUPPORTED
     # COMMAND_INT works like COMMAND_LONG.
     c.mav.command_int_send(1, 1, 0, mavlink.MAV_CMD_DO_SET_MODE, 0, 0, 1, 5, 0, 0, 0, 0, 0)
-    assert c.recv("COMMAND_ACK", 2.0, lambda m: m.command == mavlink.MAV_CMD_DO_SET_MODE).result == mavlink.MAV_RESULT_ACCEPTED
+    assert (
+        c.recv("COMMAND_ACK", 2.0, lambda m: m.command == mavlink.MAV_CMD_DO_SET_MODE).result
+        == mavlink.MAV_RESULT_ACCEPTED
+    )
     assert c.wait_heartbeat(lambda m: m.custom_mode == 5) is not None
 
 
@@ -81,11 +91,15 @@ def test_mode_change_fails_armed_without_position():
         c = Client(fa.port)
         assert fa.wait_sim_time(3.0, 5.0)
         assert c.set_mode(0) == mavlink.MAV_RESULT_ACCEPTED
-        assert c.command(mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1) == mavlink.MAV_RESULT_ACCEPTED  # STABILIZE needs no position
+        assert (
+            c.command(mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1) == mavlink.MAV_RESULT_ACCEPTED
+        )  # STABILIZE needs no position
         assert c.set_mode(4) == mavlink.MAV_RESULT_FAILED
         assert c.texts[-1] == "Mode change failed: GUIDED requires position"
         assert c.set_mode(20) == mavlink.MAV_RESULT_ACCEPTED  # GUIDED_NOGPS needs none
-        assert c.command(mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 0) == mavlink.MAV_RESULT_ACCEPTED  # landed: disarm allowed
+        assert (
+            c.command(mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 0) == mavlink.MAV_RESULT_ACCEPTED
+        )  # landed: disarm allowed
         assert fa.wait_sim_time(fa.firmware.time_boot_s + 0.5)
         assert not fa.firmware.armed
         c.close()
@@ -99,7 +113,9 @@ def test_arm_refused_before_ekf_then_takeoff_hold_land_disarm(vehicle):
     assert c.wait_heartbeat(lambda m: m.system_status == mavlink.MAV_STATE_STANDBY) is not None  # booted
     assert c.command(mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1) == mavlink.MAV_RESULT_FAILED
     assert c.texts[-1].startswith("Arm: ")  # sent just before the ACK
-    ekf = c.recv("EKF_STATUS_REPORT", 10.0, lambda m: m.flags & HEALTHY_GPS_FLAGS == HEALTHY_GPS_FLAGS and not m.flags & 1152)
+    ekf = c.recv(
+        "EKF_STATUS_REPORT", 10.0, lambda m: m.flags & HEALTHY_GPS_FLAGS == HEALTHY_GPS_FLAGS and not m.flags & 1152
+    )
     assert ekf is not None
     assert c.command(mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1) == mavlink.MAV_RESULT_ACCEPTED
     assert c.wait_heartbeat(lambda m: m.base_mode & 128) is not None and c.conn.motors_armed()
@@ -150,8 +166,22 @@ def test_parameters_read_set_list(vehicle):
             break
     count = len(fa.firmware.params)
     assert len(values) == count and sorted(i for i, _ in values.values()) == list(range(count))
-    for name in ("GUID_OPTIONS", "GUID_TIMEOUT", "ANGLE_MAX", "LAND_SPEED", "DISARM_DELAY", "MOT_THST_EXPO", "MOT_THST_HOVER",
-                 "WPNAV_SPEED_UP", "WPNAV_SPEED_DN", "SIM_WIND_SPD", "SIM_WIND_DIR", "SIM_WIND_TURB", "SIM_WIND_FORCE", "SIM_WIND_FDIR"):
+    for name in (
+        "GUID_OPTIONS",
+        "GUID_TIMEOUT",
+        "ANGLE_MAX",
+        "LAND_SPEED",
+        "DISARM_DELAY",
+        "MOT_THST_EXPO",
+        "MOT_THST_HOVER",
+        "WPNAV_SPEED_UP",
+        "WPNAV_SPEED_DN",
+        "SIM_WIND_SPD",
+        "SIM_WIND_DIR",
+        "SIM_WIND_TURB",
+        "SIM_WIND_FORCE",
+        "SIM_WIND_FDIR",
+    ):
         assert name in values
     c.mav.param_set_send(1, 1, b"SIM_WIND_FORCE", 3.0, mavlink.MAV_PARAM_TYPE_REAL32)
     assert c.recv("PARAM_VALUE", 2.0, lambda m: m.param_id == "SIM_WIND_FORCE") is not None
@@ -176,7 +206,9 @@ def test_message_intervals_change_rates_in_sim_time(vehicle):
     assert c.set_rate(mavlink.MAVLINK_MSG_ID_ATTITUDE, 10) == mavlink.MAV_RESULT_ACCEPTED
     c.recv("ATTITUDE", 1.0)
     assert _rate_hz(c, "ATTITUDE", 2.0) == pytest.approx(10.0, rel=0.03)
-    c.mav.command_long_send(1, 1, mavlink.MAV_CMD_GET_MESSAGE_INTERVAL, 0, mavlink.MAVLINK_MSG_ID_ATTITUDE, 0, 0, 0, 0, 0, 0)
+    c.mav.command_long_send(
+        1, 1, mavlink.MAV_CMD_GET_MESSAGE_INTERVAL, 0, mavlink.MAVLINK_MSG_ID_ATTITUDE, 0, 0, 0, 0, 0, 0
+    )
     assert c.recv("MESSAGE_INTERVAL", 2.0).interval_us == 100000
     assert c.set_rate(12345, 10) == mavlink.MAV_RESULT_DENIED  # no such message
     assert c.command(mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, 30, 1000) == mavlink.MAV_RESULT_DENIED  # 1 kHz: too fast
@@ -256,14 +288,25 @@ def _random_message(rng: random.Random, mav):
             continue  # a random signing key would (rightly) lock the test client out
         args = []
         for name, ftype, length in zip(cls.fieldnames, cls.fieldtypes, cls.array_lengths or [0] * len(cls.fieldnames)):
+
             def one():
                 if ftype == "char":
                     return bytes(rng.randrange(32, 127) for _ in range(max(1, length)))
                 if ftype in ("float", "double"):
                     return rng.choice([0.0, 1.0, -1.0, 1e9, float("nan"), float("inf"), rng.uniform(-1e4, 1e4)])
-                bits = {"int8_t": 7, "uint8_t": 8, "int16_t": 15, "uint16_t": 16, "int32_t": 31, "uint32_t": 32, "int64_t": 63, "uint64_t": 64}[ftype.replace("_mavlink_version", "")]
-                lo = -(2 ** bits) if ftype.startswith("int") else 0
-                return rng.randrange(lo, 2 ** bits)
+                bits = {
+                    "int8_t": 7,
+                    "uint8_t": 8,
+                    "int16_t": 15,
+                    "uint16_t": 16,
+                    "int32_t": 31,
+                    "uint32_t": 32,
+                    "int64_t": 63,
+                    "uint64_t": 64,
+                }[ftype.replace("_mavlink_version", "")]
+                lo = -(2**bits) if ftype.startswith("int") else 0
+                return rng.randrange(lo, 2**bits)
+
             if name in ("target_system",):
                 args.append(rng.choice([0, 1, 1, 7]))
             elif ftype == "char":
@@ -303,7 +346,9 @@ def test_fuzz_random_bytes_and_nonsense_messages_never_stop_it():
         # Stop every stream the nonsense may have started (a flood would overflow the
         # client's UDP buffer), fire and forget, as a ground station cleaning up would.
         for msg_id in fa.telemetry.builders:
-            c.mav.command_long_send(1, 1, mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, 0, msg_id, -1 if msg_id else 0, 0, 0, 0, 0, 0)
+            c.mav.command_long_send(
+                1, 1, mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, 0, msg_id, -1 if msg_id else 0, 0, 0, 0, 0, 0
+            )
         drain_end = time.monotonic() + 1.0
         while time.monotonic() < drain_end and c.recv(timeout_s=0.05) is not None:
             pass
@@ -373,7 +418,18 @@ def test_ekf_unhealthy_spell_triggers_failsafe_land_and_gps_glitch_flag():
 def test_every_supported_message_can_be_requested_and_attitude_target_echoes():
     with FakeAutopilot(fast_config(), ["udpin:127.0.0.1:0"], speedup=10.0, airborne=True) as fa:
         c = Client(fa.port)
-        c.position(type("Ref", (), {"position_ned": (1.0, 0.0, -2.0), "velocity_ned": (0.0, 0.0, 0.0), "acceleration_ned": (0.0, 0.0, 0.0), "yaw": 0.0})())
+        c.position(
+            type(
+                "Ref",
+                (),
+                {
+                    "position_ned": (1.0, 0.0, -2.0),
+                    "velocity_ned": (0.0, 0.0, 0.0),
+                    "acceleration_ned": (0.0, 0.0, 0.0),
+                    "yaw": 0.0,
+                },
+            )()
+        )
         assert fa.wait_sim_time(fa.firmware.time_boot_s + 0.5)
         for msg_id in sorted(fa.telemetry.builders):
             assert c.request(msg_id) is not None, mavlink.mavlink_map[msg_id].msgname

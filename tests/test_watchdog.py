@@ -16,13 +16,19 @@ import math
 
 import numpy as np
 import pytest
-from pymavlink import mavutil
-
 from both_autopilots import AUTOPILOTS, autopilot
 from mavlink_relay import MavlinkRelay
+from pymavlink import mavutil
 from real_sitl_harness import COMPANION_3KG, ground_station, start_companion, write_config
-from test_real_sitl_faults import ALARM_3KG, EARTH_RADIUS_M, MODE_GUIDED, MODE_LAND, WIND_M_S, Watch, \
-    assert_setpoints_within_limits
+from test_real_sitl_faults import (
+    ALARM_3KG,
+    EARTH_RADIUS_M,
+    MODE_GUIDED,
+    MODE_LAND,
+    WIND_M_S,
+    Watch,
+    assert_setpoints_within_limits,
+)
 
 mavlink = mavutil.mavlink
 SPEEDUP = 4.0
@@ -43,8 +49,10 @@ def moved_m(a, b) -> float:
 @pytest.mark.parametrize("kind", AUTOPILOTS)
 def test_watchdog_brakes_a_5s_link_cut_and_the_companion_lands(kind, request, tmp_path):
     config = write_config(tmp_path, COMPANION_3KG, ALARM_3KG)
-    with autopilot(kind, request, tmp_path, WIND_M_S, SPEEDUP, watchdog=True) as ap, \
-            MavlinkRelay(("127.0.0.1", ap.port(0))) as relay:
+    with (
+        autopilot(kind, request, tmp_path, WIND_M_S, SPEEDUP, watchdog=True) as ap,
+        MavlinkRelay(("127.0.0.1", ap.port(0))) as relay,
+    ):
         run = start_companion(tmp_path, relay.url, config, "--engage", "auto", "--mission", "circle", speedup=SPEEDUP)
         try:
             watch = Watch(ground_station(ap, serial=1), run)
@@ -62,7 +70,10 @@ def test_watchdog_brakes_a_5s_link_cut_and_the_companion_lands(kind, request, tm
     assert braked, beats[-20:]
     # BRAKE the watchdog's timeout after the last setpoint (the one before the cut, at
     # most a period early), seen within a heartbeat period (1 Hz)
-    assert cut.began_s + WATCHDOG_TMO_S - 0.05 <= braked[0] <= cut.began_s + WATCHDOG_TMO_S + 1.1, (cut.began_s, braked[0])
+    assert cut.began_s + WATCHDOG_TMO_S - 0.05 <= braked[0] <= cut.began_s + WATCHDOG_TMO_S + 1.1, (
+        cut.began_s,
+        braked[0],
+    )
     assert all(mode == MODE_GUIDED for t, mode in beats if cut.began_s - 3.0 <= t < cut.began_s)
     fixes = watch.series("GLOBAL_POSITION_INT", cut.began_s - 0.1, cut.ended_s + 0.1)
     drift = max(moved_m(fixes[0], fix) for fix in fixes)

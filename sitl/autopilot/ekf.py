@@ -28,7 +28,11 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 FLAGS_UNINITIALIZED = mavlink.EKF_UNINITIALIZED
 FLAGS_NO_POSITION = (
-    mavlink.EKF_ATTITUDE | mavlink.EKF_VELOCITY_HORIZ | mavlink.EKF_VELOCITY_VERT | mavlink.EKF_POS_VERT_ABS | mavlink.EKF_CONST_POS_MODE
+    mavlink.EKF_ATTITUDE
+    | mavlink.EKF_VELOCITY_HORIZ
+    | mavlink.EKF_VELOCITY_VERT
+    | mavlink.EKF_POS_VERT_ABS
+    | mavlink.EKF_CONST_POS_MODE
 )
 FLAGS_GPS = (
     mavlink.EKF_ATTITUDE

@@ -67,8 +67,15 @@ class Firmware:
     disarmed in STABILIZE, and follows ``autopilot.boot``.
     """
 
-    def __init__(self, config, plant, *, wind_params=(0.0, 180.0, 0.0, 0.0, 90.0), airborne: bool = False,
-                 mavlink_channels: int = SITL_MAVLINK_CHANNELS):
+    def __init__(
+        self,
+        config,
+        plant,
+        *,
+        wind_params=(0.0, 180.0, 0.0, 0.0, 90.0),
+        airborne: bool = False,
+        mavlink_channels: int = SITL_MAVLINK_CHANNELS,
+    ):
         # Every setting the firmware takes from the configuration is read here.
         self.config = config
         ap = config.autopilot
@@ -77,7 +84,9 @@ class Firmware:
         self.loop_period_s = 1.0 / ap.loop_rate_hz
         self.ekf = EkfTimeline(ap.boot, ap.faults, skip_boot=airborne, home_lat_deg=ap.home[0])
         self.ekf.sim_glitch.attach(self.params)
-        self.land_detector = LandDetector(ap.land_detector, config.vehicle.weight_n, plant.max_thrust_n, landed=not airborne)
+        self.land_detector = LandDetector(
+            ap.land_detector, config.vehicle.weight_n, plant.max_thrust_n, landed=not airborne
+        )
         self.arming = Arming(self, ap.arming_delay_s, ap.land_detector.disarm_after_s)
         self.failsafe = EkfFailsafe(self)
         self.scripts = [CompanionWatchdog(self)] if ap.companion_watchdog else []
@@ -141,7 +150,15 @@ class Firmware:
         est = self.plant.estimate()
         dx, dy, dz = self.ekf.position_offset(self.time_boot_s)
         px, py, pz = est.position_ned
-        return VehicleState(self.time_boot_s, (px + dx, py + dy, pz + dz), tuple(est.velocity_ned), est.roll, est.pitch, est.yaw, tuple(est.body_rates))
+        return VehicleState(
+            self.time_boot_s,
+            (px + dx, py + dy, pz + dz),
+            tuple(est.velocity_ned),
+            est.roll,
+            est.pitch,
+            est.yaw,
+            tuple(est.body_rates),
+        )
 
     @property
     def ekf_report(self) -> EkfReport:
@@ -169,7 +186,11 @@ class Firmware:
     def base_mode(self) -> int:
         """GCS_MAVLINK_Copter::base_mode: 1 | 16 | 64, GUIDED_ENABLED (8) while the NE
         position controller counts as active, SAFETY_ARMED (128) when armed."""
-        mode = mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | mavlink.MAV_MODE_FLAG_STABILIZE_ENABLED | mavlink.MAV_MODE_FLAG_MANUAL_INPUT_ENABLED
+        mode = (
+            mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
+            | mavlink.MAV_MODE_FLAG_STABILIZE_ENABLED
+            | mavlink.MAV_MODE_FLAG_MANUAL_INPUT_ENABLED
+        )
         if self._ne_controller_active:
             mode |= mavlink.MAV_MODE_FLAG_GUIDED_ENABLED
         if self.armed:
@@ -275,7 +296,9 @@ class Firmware:
             script.on_attitude_target()
         self.flight_mode.attitude_target(type_mask, q, body_rates, thrust)
 
-    def position_target(self, type_mask: int, frame: int, position, velocity, acceleration, yaw: float, yaw_rate: float) -> None:
+    def position_target(
+        self, type_mask: int, frame: int, position, velocity, acceleration, yaw: float, yaw_rate: float
+    ) -> None:
         """SET_POSITION_TARGET_LOCAL_NED, for the current mode (only GUIDED flies it)."""
         self.flight_mode.position_target(type_mask, frame, position, velocity, acceleration, yaw, yaw_rate)
 
@@ -318,11 +341,21 @@ class Firmware:
             self.target_on(state)
         throttle_in = out.throttle if self.armed else 0.0
         cos_actual = math.cos(state.roll) * math.cos(state.pitch)
-        throttle_out = angle_boost(throttle_in, out.tilt_rad, cos_actual, self.params.angle_boost) if out.angle_boost else throttle_in
+        throttle_out = (
+            angle_boost(throttle_in, out.tilt_rad, cos_actual, self.params.angle_boost)
+            if out.angle_boost
+            else throttle_in
+        )
         throttle_out = min(throttle_out, self.spool) if self.armed else 0.0
         self.flown = FlownTarget(out.quaternion, out.body_rates, throttle_in, throttle_out)
         self.land_detector.update(t, state, self.armed, self.spool >= 1.0, throttle_out, out.tilt_rad, dt)
-        if self.params.hover_learning and self.armed and not self.land_complete and out.hover_learnable and _hover_conditions(state):
+        if (
+            self.params.hover_learning
+            and self.armed
+            and not self.land_complete
+            and out.hover_learnable
+            and _hover_conditions(state)
+        ):
             self.params.learn_hover_throttle(throttle_out, dt)
         self.arming.auto_disarm_check(t, dt)
         rates = out.body_rates

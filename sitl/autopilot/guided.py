@@ -34,7 +34,12 @@ MAV_FRAME_LOCAL_NED = 1
 MAV_FRAME_LOCAL_OFFSET_NED = 7
 MAV_FRAME_BODY_NED = 8
 MAV_FRAME_BODY_OFFSET_NED = 9
-SUPPORTED_LOCAL_FRAMES = (MAV_FRAME_LOCAL_NED, MAV_FRAME_LOCAL_OFFSET_NED, MAV_FRAME_BODY_NED, MAV_FRAME_BODY_OFFSET_NED)
+SUPPORTED_LOCAL_FRAMES = (
+    MAV_FRAME_LOCAL_NED,
+    MAV_FRAME_LOCAL_OFFSET_NED,
+    MAV_FRAME_BODY_NED,
+    MAV_FRAME_BODY_OFFSET_NED,
+)
 
 
 @dataclass(frozen=True)
@@ -59,7 +64,13 @@ class AttitudeTarget:
 
 
 def decode_attitude_target(
-    type_mask: int, q, body_rates: Vec3, thrust: float, thrust_as_thrust: bool, speed_up_m_s: float, speed_down_m_s: float
+    type_mask: int,
+    q,
+    body_rates: Vec3,
+    thrust: float,
+    thrust_as_thrust: bool,
+    speed_up_m_s: float,
+    speed_down_m_s: float,
 ) -> AttitudeTarget | Rejected:
     """SET_ATTITUDE_TARGET -> target, or the reason ArduCopter rejects it."""
     if type_mask & THROTTLE_IGNORE:
@@ -76,7 +87,10 @@ def decode_attitude_target(
     if not type_mask & ATTITUDE_IGNORE:
         quaternion = tuple(float(c) for c in q)
         # Quaternion::is_unit_length(): |length_squared - 1| < 1e-3.
-        if not all(math.isfinite(c) for c in quaternion) or abs(frames.quaternion_norm(quaternion) ** 2 - 1.0) >= QUATERNION_TOLERANCE:
+        if (
+            not all(math.isfinite(c) for c in quaternion)
+            or abs(frames.quaternion_norm(quaternion) ** 2 - 1.0) >= QUATERNION_TOLERANCE
+        ):
             return Rejected("quaternion is not unit length")
     elif rates is None:
         return Rejected("attitude and rates both ignored")
@@ -122,8 +136,15 @@ class PositionTarget:
 
 
 def decode_position_target(
-    type_mask: int, frame: int, position, velocity, acceleration, yaw: float, yaw_rate: float,
-    vehicle_position_ned: Vec3, vehicle_yaw: float,
+    type_mask: int,
+    frame: int,
+    position,
+    velocity,
+    acceleration,
+    yaw: float,
+    yaw_rate: float,
+    vehicle_position_ned: Vec3,
+    vehicle_yaw: float,
 ) -> PositionTarget | Rejected:
     """SET_POSITION_TARGET_LOCAL_NED -> target in local NED, or the reason to reject it."""
     if frame not in SUPPORTED_LOCAL_FRAMES:

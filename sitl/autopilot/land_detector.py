@@ -56,7 +56,9 @@ class LandDetector:
                 self.accel_filt[i] += alpha * ((v[i] - self._v_prev[i]) / dt - self.accel_filt[i])
         self._v_prev = v
 
-    def update(self, t: float, state: VehicleState, armed: bool, spooled_up: bool, throttle_out: float, tilt: float, dt: float) -> None:
+    def update(
+        self, t: float, state: VehicleState, armed: bool, spooled_up: bool, throttle_out: float, tilt: float, dt: float
+    ) -> None:
         """One loop at boot time ``t`` (s) on the throttle demanded and the target's tilt (rad)."""
         if not armed:
             self.land_complete = True

@@ -15,8 +15,8 @@ from __future__ import annotations
 
 import logging
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
@@ -35,7 +35,18 @@ INT32 = mavlink.MAV_PARAM_TYPE_INT32
 REAL32 = mavlink.MAV_PARAM_TYPE_REAL32
 SITL_MAVLINK_CHANNELS = 3
 """ArduPilot's SITL has MAVLink on SERIAL0-2, so MAV1_* .. MAV3_* always exist."""
-STREAM_RATE_GROUPS = ("RAW_SENS", "EXT_STAT", "RC_CHAN", "RAW_CTRL", "POSITION", "EXTRA1", "EXTRA2", "EXTRA3", "PARAMS", "ADSB")
+STREAM_RATE_GROUPS = (
+    "RAW_SENS",
+    "EXT_STAT",
+    "RC_CHAN",
+    "RAW_CTRL",
+    "POSITION",
+    "EXTRA1",
+    "EXTRA2",
+    "EXTRA3",
+    "PARAMS",
+    "ADSB",
+)
 """GCS_MAVLINK's stream-rate parameters, MAVn_<group> (Hz, 0 = off), in ``streams`` order."""
 PAPER_VEHICLE_AUTOPILOT = {"angle_max_deg": 45.0, "mot_thst_hover": 0.54, "mot_hover_learn": 0}
 """``autopilot`` overrides of the scenarios flown with the paper's 1.05 kg vehicle (the
@@ -128,8 +139,12 @@ class AutopilotParameters(ParameterTable):
     does not model them.
     """
 
-    def __init__(self, config, wind: tuple[float, float, float, float, float] = (0.0, 180.0, 0.0, 0.0, 90.0),
-                 mavlink_channels: int = SITL_MAVLINK_CHANNELS):
+    def __init__(
+        self,
+        config,
+        wind: tuple[float, float, float, float, float] = (0.0, 180.0, 0.0, 0.0, 90.0),
+        mavlink_channels: int = SITL_MAVLINK_CHANNELS,
+    ):
         ap = config.autopilot
         speed, from_deg, turb, force_n, force_dir_deg = wind
         super().__init__(
@@ -181,8 +196,11 @@ class AutopilotParameters(ParameterTable):
                 Parameter("SIM_WIND_FORCE", REAL32, force_n, 0.0, 50.0),
                 Parameter("SIM_WIND_FDIR", REAL32, force_dir_deg % 360.0, 0.0, 360.0),
             ]
-            + [Parameter(stream_rate_name(channel, group), INT16, 0, 0, 50)
-               for channel in range(max(SITL_MAVLINK_CHANNELS, mavlink_channels)) for group in STREAM_RATE_GROUPS]
+            + [
+                Parameter(stream_rate_name(channel, group), INT16, 0, 0, 50)
+                for channel in range(max(SITL_MAVLINK_CHANNELS, mavlink_channels))
+                for group in STREAM_RATE_GROUPS
+            ]
         )
 
     # --- SI accessors (what the firmware uses) ---------------------------------------

@@ -105,7 +105,9 @@ class PositionController:
         thrust = min(self.thrust_max_n, max(self.thrust_min_n, thrust_raw))
         # the laws' error is v_target - v = -e_v - pos_p e_p: hand them the filtered one
         ep_x, ep_y = px - rx, py - ry
-        err_x, err_y = self._filtered_error_ne((-(vx - rvx) - self.x_law.pos_p * ep_x, -(vy - rvy) - self.y_law.pos_p * ep_y), dt)
+        err_x, err_y = self._filtered_error_ne(
+            (-(vx - rvx) - self.x_law.pos_p * ep_x, -(vy - rvy) - self.y_law.pos_p * ep_y), dt
+        )
         a_x = self.x_law.command(ep_x, -err_x - self.x_law.pos_p * ep_x, rax, 0.0)
         a_y = self.y_law.command(ep_y, -err_y - self.y_law.pos_p * ep_y, ray, 0.0)
         norm = math.hypot(a_x, a_y)

@@ -41,8 +41,16 @@ def stopping_distance(speed: float, p: float, accel_max: float) -> float:
     return 0.5 * accel_max / (p * p) + v * v / (2.0 * accel_max)
 
 
-def _shape_vel_accel(vel_in: float, vel: float, accel: float, accel_min: float, accel_max: float, jerk: float, dt: float,
-                     accel_in: float = 0.0) -> float:
+def _shape_vel_accel(
+    vel_in: float,
+    vel: float,
+    accel: float,
+    accel_min: float,
+    accel_max: float,
+    jerk: float,
+    dt: float,
+    accel_in: float = 0.0,
+) -> float:
     """control.cpp ``shape_vel_accel`` (1-D): the next acceleration toward ``vel_in``
     (and the input's own acceleration ``accel_in``)."""
     error = vel_in - vel
@@ -51,9 +59,20 @@ def _shape_vel_accel(vel_in: float, vel: float, accel: float, accel_min: float, 
     return accel + min(jerk * dt, max(-jerk * dt, target - accel))
 
 
-def _shape_pos_vel_accel(pos_in: float, pos: float, vel: float, accel: float, vel_min: float, vel_max: float,
-                         accel_min: float, accel_max: float, jerk: float, dt: float,
-                         vel_in: float = 0.0, accel_in: float = 0.0) -> float:
+def _shape_pos_vel_accel(
+    pos_in: float,
+    pos: float,
+    vel: float,
+    accel: float,
+    vel_min: float,
+    vel_max: float,
+    accel_min: float,
+    accel_max: float,
+    jerk: float,
+    dt: float,
+    vel_in: float = 0.0,
+    accel_in: float = 0.0,
+) -> float:
     """control.cpp ``shape_pos_vel_accel`` (1-D): next acceleration toward an input
     moving at ``vel_in`` / ``accel_in``."""
     error = pos_in - pos
@@ -70,7 +89,9 @@ def _limit_length(x: float, y: float, limit: float) -> tuple[float, float]:
     return (x * limit / n, y * limit / n) if n > limit > 0.0 else (x, y)
 
 
-def _shape_vel_accel_xy(vel_in, vel, accel, accel_max: float, jerk: float, dt: float, accel_in=(0.0, 0.0)) -> tuple[float, float]:
+def _shape_vel_accel_xy(
+    vel_in, vel, accel, accel_max: float, jerk: float, dt: float, accel_in=(0.0, 0.0)
+) -> tuple[float, float]:
     """control.cpp ``shape_vel_accel_xy`` (total not limited): next acceleration."""
     ex, ey = vel_in[0] - vel[0], vel_in[1] - vel[1]
     err = math.hypot(ex, ey)
@@ -84,8 +105,18 @@ def _shape_vel_accel_xy(vel_in, vel, accel, accel_max: float, jerk: float, dt: f
     return accel[0] + dx, accel[1] + dy
 
 
-def _shape_pos_xy(pos_in, pos, vel, accel, vel_max: float, accel_max: float, jerk: float, dt: float,
-                  vel_in=(0.0, 0.0), accel_in=(0.0, 0.0)) -> tuple[float, float]:
+def _shape_pos_xy(
+    pos_in,
+    pos,
+    vel,
+    accel,
+    vel_max: float,
+    accel_max: float,
+    jerk: float,
+    dt: float,
+    vel_in=(0.0, 0.0),
+    accel_in=(0.0, 0.0),
+) -> tuple[float, float]:
     """control.cpp ``shape_pos_vel_accel_xy``: next acceleration toward an input moving
     at ``vel_in`` / ``accel_in``."""
     ex, ey = pos_in[0] - pos[0], pos_in[1] - pos[1]
@@ -100,7 +131,9 @@ def _shape_pos_xy(pos_in, pos, vel, accel, vel_max: float, accel_max: float, jer
 class ShapedTarget:
     """A target point (NED) moved toward goals or at commanded rates on jerk-limited paths."""
 
-    def __init__(self, position_ned: Vec3, velocity_ned: Vec3 = (0.0, 0.0, 0.0), acceleration_ned: Vec3 = (0.0, 0.0, 0.0)):
+    def __init__(
+        self, position_ned: Vec3, velocity_ned: Vec3 = (0.0, 0.0, 0.0), acceleration_ned: Vec3 = (0.0, 0.0, 0.0)
+    ):
         self.set_state(position_ned, velocity_ned, acceleration_ned)
 
     def reference(self, yaw: float) -> Reference:
@@ -118,32 +151,92 @@ class ShapedTarget:
         out[2] += math.copysign(stopping_distance(vz, POS_P, accel_z), vz)
         return tuple(out)
 
-    def move_toward(self, goal: Vec3, speed_xy: float, accel_xy: float, speed_up: float, speed_down: float, accel_z: float, dt: float,
-                    jerk_xy: float = JERK_XY_M_S3, jerk_z: float = JERK_Z_M_S3) -> None:
+    def move_toward(
+        self,
+        goal: Vec3,
+        speed_xy: float,
+        accel_xy: float,
+        speed_up: float,
+        speed_down: float,
+        accel_z: float,
+        dt: float,
+        jerk_xy: float = JERK_XY_M_S3,
+        jerk_z: float = JERK_Z_M_S3,
+    ) -> None:
         """One step toward ``goal`` (NED), as ``input_pos_xyz``: plane and vertical apart."""
         if dt <= 0.0:
             return
         ax, ay = _shape_pos_xy(goal, self.position, self.velocity, self.acceleration, speed_xy, accel_xy, jerk_xy, dt)
-        az = _shape_pos_vel_accel(goal[2], self.position[2], self.velocity[2], self.acceleration[2],
-                                  -speed_up, speed_down, -accel_z, accel_z, jerk_z, dt)
+        az = _shape_pos_vel_accel(
+            goal[2],
+            self.position[2],
+            self.velocity[2],
+            self.acceleration[2],
+            -speed_up,
+            speed_down,
+            -accel_z,
+            accel_z,
+            jerk_z,
+            dt,
+        )
         self._advance((ax, ay, az), dt)
 
-    def follow(self, position_ned: Vec3, velocity_ned: Vec3, acceleration_ned: Vec3, speed_xy: float, accel_xy: float,
-               speed_up: float, speed_down: float, accel_z: float, dt: float,
-               jerk_xy: float = JERK_XY_M_S3, jerk_z: float = JERK_Z_M_S3) -> None:
+    def follow(
+        self,
+        position_ned: Vec3,
+        velocity_ned: Vec3,
+        acceleration_ned: Vec3,
+        speed_xy: float,
+        accel_xy: float,
+        speed_up: float,
+        speed_down: float,
+        accel_z: float,
+        dt: float,
+        jerk_xy: float = JERK_XY_M_S3,
+        jerk_z: float = JERK_Z_M_S3,
+    ) -> None:
         """One step onto a moving input, as ``input_pos_vel_accel_NE`` / ``_U``: the
         target closes on the input's position along a jerk-limited path and takes on its
         velocity and acceleration (it never jumps to them)."""
         if dt <= 0.0:
             return
-        ax, ay = _shape_pos_xy(position_ned, self.position, self.velocity, self.acceleration, speed_xy, accel_xy, jerk_xy, dt,
-                               velocity_ned[:2], acceleration_ned[:2])
-        az = _shape_pos_vel_accel(position_ned[2], self.position[2], self.velocity[2], self.acceleration[2],
-                                  -speed_up, speed_down, -accel_z, accel_z, jerk_z, dt, velocity_ned[2], acceleration_ned[2])
+        ax, ay = _shape_pos_xy(
+            position_ned,
+            self.position,
+            self.velocity,
+            self.acceleration,
+            speed_xy,
+            accel_xy,
+            jerk_xy,
+            dt,
+            velocity_ned[:2],
+            acceleration_ned[:2],
+        )
+        az = _shape_pos_vel_accel(
+            position_ned[2],
+            self.position[2],
+            self.velocity[2],
+            self.acceleration[2],
+            -speed_up,
+            speed_down,
+            -accel_z,
+            accel_z,
+            jerk_z,
+            dt,
+            velocity_ned[2],
+            acceleration_ned[2],
+        )
         self._advance((ax, ay, az), dt)
 
-    def move_at(self, velocity_ned: Vec3, accel_xy: float, accel_z: float, dt: float,
-                jerk_xy: float = JERK_XY_M_S3, jerk_z: float = JERK_Z_M_S3) -> None:
+    def move_at(
+        self,
+        velocity_ned: Vec3,
+        accel_xy: float,
+        accel_z: float,
+        dt: float,
+        jerk_xy: float = JERK_XY_M_S3,
+        jerk_z: float = JERK_Z_M_S3,
+    ) -> None:
         """One step with the target velocity shaped toward ``velocity_ned`` (``input_vel_accel``)."""
         if dt <= 0.0:
             return

@@ -52,8 +52,17 @@ class ParameterWind:
     :meth:`attach` wires them to the SIM_WIND_* parameters.
     """
 
-    def __init__(self, config, speed_m_s: float = 0.0, from_deg: float = 180.0, turbulence_m_s: float = 0.0,
-                 force_n: float = 0.0, force_dir_deg: float = 90.0, seed: int = 1, profile: int = PROFILE_SQRT):
+    def __init__(
+        self,
+        config,
+        speed_m_s: float = 0.0,
+        from_deg: float = 180.0,
+        turbulence_m_s: float = 0.0,
+        force_n: float = 0.0,
+        force_dir_deg: float = 90.0,
+        seed: int = 1,
+        profile: int = PROFILE_SQRT,
+    ):
         self.drag = DragModel.from_config(config.sim.drag)
         self._rng = np.random.default_rng(seed)
         self.push = AdjustableForce()
@@ -125,7 +134,7 @@ class ParameterWind:
         if self.turbulence_m_s <= 0.0 or height_m <= ON_GROUND_M:
             return (0.0, 0.0, 0.0)
         steps = dt * SITL_PHYSICS_HZ
-        c = TURB_IIR ** steps
+        c = TURB_IIR**steps
         # The same stationary spread as SITL's filter at its own rate.
         sigma = TURB_SCALE * self.turbulence_m_s * math.sqrt((1.0 - TURB_IIR) / (1.0 + TURB_IIR))
         gain = sigma * math.sqrt(1.0 - c * c)
@@ -153,5 +162,9 @@ class ParameterWind:
         self.force_n = (fa[0] + ff[0], fa[1] + ff[1], fa[2] + ff[2])
         wf = self.forced.wind_velocity_ned
         self.wind_velocity_ned = (wind[0] + wf[0], wind[1] + wf[1], wind[2] + wf[2])
-        self.air_velocity_ned = (vx - self.wind_velocity_ned[0], vy - self.wind_velocity_ned[1], vz - self.wind_velocity_ned[2])
+        self.air_velocity_ned = (
+            vx - self.wind_velocity_ned[0],
+            vy - self.wind_velocity_ned[1],
+            vz - self.wind_velocity_ned[2],
+        )
         return self.force_n

@@ -22,18 +22,17 @@ from __future__ import annotations
 
 import math
 
-from stwind_companion import frames
 from sitl.config import ArduAttitudeGains, PaperAttitudeGains, SitlConfig
+from sitl.plant.motors import NO_LIMITS, Mixer, MixerLimits, ThrustCurve
+from stwind_companion import frames
 from stwind_companion.control.smc import switch
 
-from sitl.plant.motors import NO_LIMITS, Mixer, MixerLimits, ThrustCurve
-
 # ArduCopter AC_AttitudeControl constants (AC_AttitudeControl.h).
-_RP_CONTROLLER_ACCEL_MIN = math.radians(40.0)   # AC_ATTITUDE_ACCEL_RP_CONTROLLER_MIN_RADSS
+_RP_CONTROLLER_ACCEL_MIN = math.radians(40.0)  # AC_ATTITUDE_ACCEL_RP_CONTROLLER_MIN_RADSS
 _RP_CONTROLLER_ACCEL_MAX = math.radians(720.0)  # AC_ATTITUDE_ACCEL_RP_CONTROLLER_MAX_RADSS
-_Y_CONTROLLER_ACCEL_MIN = math.radians(10.0)    # AC_ATTITUDE_ACCEL_Y_CONTROLLER_MIN_RADSS
-_Y_CONTROLLER_ACCEL_MAX = math.radians(120.0)   # AC_ATTITUDE_ACCEL_Y_CONTROLLER_MAX_RADSS
-_THRUST_ERROR_ANGLE = math.radians(30.0)        # AC_ATTITUDE_THRUST_ERROR_ANGLE
+_Y_CONTROLLER_ACCEL_MIN = math.radians(10.0)  # AC_ATTITUDE_ACCEL_Y_CONTROLLER_MIN_RADSS
+_Y_CONTROLLER_ACCEL_MAX = math.radians(120.0)  # AC_ATTITUDE_ACCEL_Y_CONTROLLER_MAX_RADSS
+_THRUST_ERROR_ANGLE = math.radians(30.0)  # AC_ATTITUDE_THRUST_ERROR_ANGLE
 
 
 def sqrt_controller(error: float, p: float, second_ord_lim: float, dt: float) -> float:
@@ -85,11 +84,33 @@ class RatePid:
     reports this axis saturated.
     """
 
-    __slots__ = ("kp", "ki", "kd", "imax", "dt", "_t_alpha", "_e_alpha", "_d_alpha",
-                 "target", "error", "derivative", "integrator", "_fresh")
+    __slots__ = (
+        "kp",
+        "ki",
+        "kd",
+        "imax",
+        "dt",
+        "_t_alpha",
+        "_e_alpha",
+        "_d_alpha",
+        "target",
+        "error",
+        "derivative",
+        "integrator",
+        "_fresh",
+    )
 
-    def __init__(self, kp: float, ki: float, kd: float, imax: float, dt: float,
-                 target_filter_hz: float, error_filter_hz: float, derivative_filter_hz: float):
+    def __init__(
+        self,
+        kp: float,
+        ki: float,
+        kd: float,
+        imax: float,
+        dt: float,
+        target_filter_hz: float,
+        error_filter_hz: float,
+        derivative_filter_hz: float,
+    ):
         self.kp, self.ki, self.kd, self.imax, self.dt = kp, ki, kd, imax, dt
         self._t_alpha = _filter_alpha(dt, target_filter_hz)
         self._e_alpha = _filter_alpha(dt, error_filter_hz)

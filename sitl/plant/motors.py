@@ -163,7 +163,9 @@ class Mixer:
             r3[0] * f1 + r3[1] * f2 + r3[2] * f3 + r3[3] * f4,
         )
 
-    def motor_thrusts(self, thrust_n: float, tau_x: float, tau_y: float, tau_z: float) -> tuple[float, float, float, float]:
+    def motor_thrusts(
+        self, thrust_n: float, tau_x: float, tau_y: float, tau_z: float
+    ) -> tuple[float, float, float, float]:
         """Desired (T, torques) -> per-rotor thrusts in [F_min, F_max], with ArduCopter's priorities.
 
         Sets :attr:`limits` to say which demands were cut (read by the rate loops' anti-windup).
@@ -171,7 +173,12 @@ class Mixer:
         rc, pc, yc = self._roll_col, self._pitch_col, self._yaw_col
         lo, hi = self.motor_thrust_min_n, self.motor_thrust_max_n
         c = 0.25 * thrust_n
-        rp = (rc[0] * tau_x + pc[0] * tau_y, rc[1] * tau_x + pc[1] * tau_y, rc[2] * tau_x + pc[2] * tau_y, rc[3] * tau_x + pc[3] * tau_y)
+        rp = (
+            rc[0] * tau_x + pc[0] * tau_y,
+            rc[1] * tau_x + pc[1] * tau_y,
+            rc[2] * tau_x + pc[2] * tau_y,
+            rc[3] * tau_x + pc[3] * tau_y,
+        )
         yw = (yc[0] * tau_z, yc[1] * tau_z, yc[2] * tau_z, yc[3] * tau_z)
         d = (rp[0] + yw[0], rp[1] + yw[1], rp[2] + yw[2], rp[3] + yw[3])
         d_min, d_max = min(d), max(d)

@@ -19,14 +19,13 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from stwind_companion import frames
 from sitl.config import SitlConfig
-
 from sitl.plant.inner_loop import InnerLoop
 from sitl.plant.motors import Mixer, Motors, ThrustCurve
 from sitl.plant.rigid_body import RigidBody
 from sitl.plant.sensors import EstimatedState, NoisyEstimator, exact_estimate
 from sitl.plant.wind import ConstantForce, ForceWind, WindModel
+from stwind_companion import frames
 
 Vec3 = tuple[float, float, float]
 _IDLE = (0.0, 0.0, 0.0, 0.0)
@@ -60,16 +59,28 @@ class SimulatedQuadrotor:
     ``wind=None`` is calm air.
     """
 
-    def __init__(self, config: SitlConfig, wind: WindModel | None, noise: bool, seed: int,
-                 initial_position_ned=(0.0, 0.0, -2.0), initial_yaw: float = 0.0, on_ground: bool = False):
+    def __init__(
+        self,
+        config: SitlConfig,
+        wind: WindModel | None,
+        noise: bool,
+        seed: int,
+        initial_position_ned=(0.0, 0.0, -2.0),
+        initial_yaw: float = 0.0,
+        on_ground: bool = False,
+    ):
         vehicle, sim = config.vehicle, config.sim
         position = tuple(float(c) for c in initial_position_ned)
         if len(position) != 3 or not all(math.isfinite(c) for c in position) or not math.isfinite(initial_yaw):
-            raise ValueError(f"initial position must be 3 finite numbers and yaw finite, got {initial_position_ned!r}, {initial_yaw!r}")
+            raise ValueError(
+                f"initial position must be 3 finite numbers and yaw finite, got {initial_position_ned!r}, {initial_yaw!r}"
+            )
         if on_ground:
             position = (position[0], position[1], 0.0)
         elif position[2] >= 0.0:
-            raise ValueError(f"a vehicle starting in the air needs z < 0 (NED, above the ground), got z = {position[2]}")
+            raise ValueError(
+                f"a vehicle starting in the air needs z < 0 (NED, above the ground), got z = {position[2]}"
+            )
         self.dt = 1.0 / sim.physics_rate_hz
         self.wind: WindModel = wind if wind is not None else ForceWind(ConstantForce((0.0, 0.0, 0.0)))
         self.mixer = Mixer(vehicle)
@@ -87,7 +98,9 @@ class SimulatedQuadrotor:
         self.armed = not on_ground
         self.motor_commands = _IDLE if on_ground else (self._loop.linearization.actuator(self.hover_throttle),) * 4
         self._estimator = (
-            NoisyEstimator(sim.noise, sim.physics_rate_hz, sim.telemetry_rate_hz, seed, self._snapshot()) if noise else None
+            NoisyEstimator(sim.noise, sim.physics_rate_hz, sim.telemetry_rate_hz, seed, self._snapshot())
+            if noise
+            else None
         )
 
     # --- commands -------------------------------------------------------------------
@@ -101,7 +114,9 @@ class SimulatedQuadrotor:
         """
         self._loop.set_target(quaternion_wxyz, throttle, body_rates)
 
-    def set_attitude_target_euler(self, roll: float, pitch: float, yaw: float, throttle: float, body_rates=None) -> None:
+    def set_attitude_target_euler(
+        self, roll: float, pitch: float, yaw: float, throttle: float, body_rates=None
+    ) -> None:
         """:meth:`set_attitude_target` with ZYX Euler angles (rad)."""
         self.set_attitude_target(frames.quaternion_from_euler(roll, pitch, yaw), throttle, body_rates)
 
@@ -137,7 +152,9 @@ class SimulatedQuadrotor:
         t0, x0, y0, z0 = self._wrench
         wrench = mixer.wrench(motors.thrusts_n)
         t1, x1, y1, z1 = wrench
-        force = self.wind.update(self._steps * self.dt, self.dt, (body.px, body.py, body.pz), (body.vx, body.vy, body.vz))
+        force = self.wind.update(
+            self._steps * self.dt, self.dt, (body.px, body.py, body.pz), (body.vx, body.vy, body.vz)
+        )
         momentum = 0.0
         if self._rotor_inertia:
             w1, w2, w3, w4 = motors.speeds_rad_s

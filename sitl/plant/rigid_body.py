@@ -45,9 +45,25 @@ class RigidBody:
     """State and integrator of the airframe; all values plain floats, SI, NED/FRD."""
 
     __slots__ = (
-        "mass_kg", "_inv_i", "_gyro_c",
-        "px", "py", "pz", "vx", "vy", "vz", "qw", "qx", "qy", "qz", "wx", "wy", "wz",
-        "on_ground", "touchdown_speed_m_s", "_accel_inputs",
+        "mass_kg",
+        "_inv_i",
+        "_gyro_c",
+        "px",
+        "py",
+        "pz",
+        "vx",
+        "vy",
+        "vz",
+        "qw",
+        "qx",
+        "qy",
+        "qz",
+        "wx",
+        "wy",
+        "wz",
+        "on_ground",
+        "touchdown_speed_m_s",
+        "_accel_inputs",
     )
 
     def __init__(self, vehicle: VehicleConfig, position_ned, quaternion, on_ground: bool = False):

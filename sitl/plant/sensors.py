@@ -41,8 +41,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from stwind_companion import frames
 from sitl.config import NoiseConfig
+from stwind_companion import frames
 from stwind_companion.control.types import VehicleState
 
 Vec3 = tuple[float, float, float]
@@ -74,13 +74,17 @@ class EstimatedState:
 
     def to_vehicle_state(self) -> VehicleState:
         """The controller core's input type (stwind_companion.control.types)."""
-        return VehicleState(self.time_s, self.position_ned, self.velocity_ned, self.roll, self.pitch, self.yaw, self.body_rates)
+        return VehicleState(
+            self.time_s, self.position_ned, self.velocity_ned, self.roll, self.pitch, self.yaw, self.body_rates
+        )
 
 
 def exact_estimate(time_s: float, position_ned, velocity_ned, quaternion, body_rates) -> EstimatedState:
     """The truth in the estimate's form (noise off)."""
     roll, pitch, yaw = frames.euler_from_quaternion(quaternion)
-    return EstimatedState(time_s, tuple(position_ned), tuple(velocity_ned), roll, pitch, yaw, tuple(body_rates), tuple(quaternion))
+    return EstimatedState(
+        time_s, tuple(position_ned), tuple(velocity_ned), roll, pitch, yaw, tuple(body_rates), tuple(quaternion)
+    )
 
 
 class NoisyEstimator:

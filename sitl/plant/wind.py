@@ -26,8 +26,8 @@ from typing import Protocol
 
 import numpy as np
 
-from stwind_companion import frames
 from sitl.config import DragConfig
+from stwind_companion import frames
 
 Vec3 = tuple[float, float, float]
 ZERO: Vec3 = (0.0, 0.0, 0.0)
@@ -195,7 +195,7 @@ class DragModel:
         self.quadratic = float(quadratic_n_per_m2_s2)
 
     @classmethod
-    def from_config(cls, drag: DragConfig) -> "DragModel":
+    def from_config(cls, drag: DragConfig) -> DragModel:
         return cls(drag.linear_n_per_m_s, drag.quadratic_n_per_m2_s2)
 
     def force_n(self, air_velocity_ned: Vec3) -> Vec3:
@@ -273,7 +273,10 @@ class DrydenTurbulence:
             l_u, l_w, sigma_u, sigma_w = self.scales(altitude_m)
             r_u, r_w = dt * v_air / l_u, dt * v_air / l_w
             self._coeffs = (
-                math.exp(-r_u), r_u, math.exp(-r_w), r_w,
+                math.exp(-r_u),
+                r_u,
+                math.exp(-r_w),
+                r_w,
                 sigma_u * math.sqrt(2.0 * l_u / (math.pi * v_air)),
                 sigma_u * math.sqrt(l_u / (math.pi * v_air)),
                 sigma_w * math.sqrt(l_w / (math.pi * v_air)),
@@ -360,8 +363,13 @@ class AirVelocityWind:
     W20 is :attr:`turbulence` ``.w20_m_s`` (0 = none), also settable live.
     """
 
-    def __init__(self, mean_wind_ned, drag: DragModel, turbulence: DrydenTurbulence | None = None,
-                 mean_time_constant_s: float = 0.0):
+    def __init__(
+        self,
+        mean_wind_ned,
+        drag: DragModel,
+        turbulence: DrydenTurbulence | None = None,
+        mean_time_constant_s: float = 0.0,
+    ):
         self.drag = drag
         self.turbulence = turbulence
         self.mean_wind_ned: Vec3 = _vec3(mean_wind_ned, "mean wind")

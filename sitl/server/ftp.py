@@ -115,7 +115,15 @@ class Reply:
         self.size = len(self.data)
 
     def payload(self) -> list[int]:
-        head = HEADER.pack(self.seq & 0xFFFF, self.session, self.opcode, self.size, self.req_opcode, int(self.burst_complete), self.offset)
+        head = HEADER.pack(
+            self.seq & 0xFFFF,
+            self.session,
+            self.opcode,
+            self.size,
+            self.req_opcode,
+            int(self.burst_complete),
+            self.offset,
+        )
         return list((head + self.data).ljust(PAYLOAD_LEN, b"\x00"))
 
 
@@ -143,16 +151,16 @@ class ParamFile:
             if offset < PARAM_FILE_HEADER.size:
                 raise FtpError(ERR_FAIL_ERRNO, EINVAL)
             return b""
-        return self._blob[offset:offset + count]
+        return self._blob[offset : offset + count]
 
     def _pack(self) -> bytes | None:
         names = self.params.names()
         total = len(names)
         if total <= self.start:
             return None
-        selected = names[self.start:]
+        selected = names[self.start :]
         if self.count:
-            selected = selected[:self.count]
+            selected = selected[: self.count]
         magic = PARAM_MAGIC_WITH_DEFAULTS if self.with_defaults else PARAM_MAGIC
         out = bytearray()
         last_name = b""
@@ -198,10 +206,15 @@ class MavFtpServer:
         """One FILE_TRANSFER_PROTOCOL request: its reply (or burst of replies) on ``link``."""
         payload = bytes(msg.payload)
         seq, session, opcode, size, _req, _burst, offset = HEADER.unpack_from(payload)
-        data = payload[HEADER.size:]
+        data = payload[HEADER.size :]
         sysid, compid = msg.get_srcSystem(), msg.get_srcComponent()
         last = self.last_reply
-        if last is not None and (last.sysid, last.compid, last.session, last.seq) == (sysid, compid, session, (seq + 1) & 0xFFFF):
+        if last is not None and (last.sysid, last.compid, last.session, last.seq) == (
+            sysid,
+            compid,
+            session,
+            (seq + 1) & 0xFFFF,
+        ):
             self._send(link, last)  # the client missed our reply: the same again
             return
         reply = Reply((seq + 1) & 0xFFFF, session, opcode, sysid, compid)

@@ -61,8 +61,12 @@ class MessageHandler:
             mavlink.MAV_CMD_SET_MESSAGE_INTERVAL: self._cmd_set_interval,
             mavlink.MAV_CMD_GET_MESSAGE_INTERVAL: self._cmd_get_interval,
             mavlink.MAV_CMD_REQUEST_MESSAGE: self._cmd_request_message,
-            mavlink.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES: lambda link, msg, p: self._send_once(link, mavlink.MAVLINK_MSG_ID_AUTOPILOT_VERSION),
-            mavlink.MAV_CMD_GET_HOME_POSITION: lambda link, msg, p: self._send_once(link, mavlink.MAVLINK_MSG_ID_HOME_POSITION),
+            mavlink.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES: lambda link, msg, p: self._send_once(
+                link, mavlink.MAVLINK_MSG_ID_AUTOPILOT_VERSION
+            ),
+            mavlink.MAV_CMD_GET_HOME_POSITION: lambda link, msg, p: self._send_once(
+                link, mavlink.MAVLINK_MSG_ID_HOME_POSITION
+            ),
         }
         self._messages = {
             "COMMAND_LONG": self._command_long,
@@ -114,7 +118,9 @@ class MessageHandler:
         fn = self._commands.get(command)
         result = mavlink.MAV_RESULT_UNSUPPORTED if fn is None else fn(link, msg, params)
         self.server.flush_texts()  # a refusal's STATUSTEXT goes out before its ACK, as on ArduCopter
-        ack = self.server.telemetry.enc.command_ack_encode(command, result, 0, 0, msg.get_srcSystem(), msg.get_srcComponent())
+        ack = self.server.telemetry.enc.command_ack_encode(
+            command, result, 0, 0, msg.get_srcSystem(), msg.get_srcComponent()
+        )
         self.server.send(link, ack)
 
     def _mode_result(self, number: float) -> int:
@@ -159,7 +165,10 @@ class MessageHandler:
         interval_s = max(interval_us, MIN_INTERVAL_US) * 1e-6
         loop_rate = self.fw.params.get("SCHED_LOOP_RATE")
         if 1.0 / interval_s > 0.8 * loop_rate:
-            self.fw.text(mavlink.MAV_SEVERITY_WARNING, f"Requested rate {1.0 / interval_s:.0f}Hz too fast. Increase SCHED_LOOP_RATE")
+            self.fw.text(
+                mavlink.MAV_SEVERITY_WARNING,
+                f"Requested rate {1.0 / interval_s:.0f}Hz too fast. Increase SCHED_LOOP_RATE",
+            )
             return mavlink.MAV_RESULT_DENIED
         schedule.set_interval(msg_id, interval_s, now)
         return mavlink.MAV_RESULT_ACCEPTED
@@ -168,7 +177,9 @@ class MessageHandler:
         if not math.isfinite(p[0]) or not self.server.telemetry.supported(int(p[0])):
             return mavlink.MAV_RESULT_DENIED
         msg_id = int(p[0])
-        reply = self.server.telemetry.enc.message_interval_encode(msg_id, self.server.schedules[link.index].interval_us(msg_id))
+        reply = self.server.telemetry.enc.message_interval_encode(
+            msg_id, self.server.schedules[link.index].interval_us(msg_id)
+        )
         self.server.send(link, reply)
         return mavlink.MAV_RESULT_ACCEPTED
 
@@ -206,7 +217,13 @@ class MessageHandler:
             return
         self._count_setpoint()
         self.fw.position_target(
-            msg.type_mask, msg.coordinate_frame, (msg.x, msg.y, msg.z), (msg.vx, msg.vy, msg.vz), (msg.afx, msg.afy, msg.afz), msg.yaw, msg.yaw_rate
+            msg.type_mask,
+            msg.coordinate_frame,
+            (msg.x, msg.y, msg.z),
+            (msg.vx, msg.vy, msg.vz),
+            (msg.afx, msg.afy, msg.afz),
+            msg.yaw,
+            msg.yaw_rate,
         )
 
     def _count_setpoint(self) -> None:
@@ -238,7 +255,9 @@ class MessageHandler:
             name = _param_name(msg.param_id)
             if name not in params:
                 return  # ArduPilot does not answer an unknown name (observed)
-        self.server.send(link, self._param_message(name, msg.param_index if msg.param_index >= 0 else PARAM_INDEX_AFTER_SET))
+        self.server.send(
+            link, self._param_message(name, msg.param_index if msg.param_index >= 0 else PARAM_INDEX_AFTER_SET)
+        )
 
     def _param_set(self, link, msg) -> None:
         if not self._for_us(msg):

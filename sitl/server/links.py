@@ -66,10 +66,15 @@ class FaultSettings:
     cut_end_s: float = 0.0
 
     @classmethod
-    def from_config(cls, faults) -> "FaultSettings":
+    def from_config(cls, faults) -> FaultSettings:
         return cls(
-            faults.drop_in_fraction, faults.drop_out_fraction, faults.corrupt_in_fraction, faults.corrupt_out_fraction,
-            faults.latency_s, faults.link_cut_start_s, faults.link_cut_start_s + faults.link_cut_duration_s,
+            faults.drop_in_fraction,
+            faults.drop_out_fraction,
+            faults.corrupt_in_fraction,
+            faults.corrupt_out_fraction,
+            faults.latency_s,
+            faults.link_cut_start_s,
+            faults.link_cut_start_s + faults.link_cut_duration_s,
         )
 
     def cut(self, now_s: float) -> bool:
@@ -104,7 +109,9 @@ class Link:
         self.faults = faults
         self._rng = rng
         try:
-            self.conn = mavutil.mavlink_connection(url, source_system=sysid, source_component=compid, dialect="ardupilotmega")
+            self.conn = mavutil.mavlink_connection(
+                url, source_system=sysid, source_component=compid, dialect="ardupilotmega"
+            )
         except (OSError, ValueError) as exc:
             raise ValueError(f"cannot open link {url!r}: {exc}") from None
         # Our own MAVLink 2 parser/encoder, whatever pymavlink's global dialect is.

@@ -50,18 +50,18 @@ import select
 import socket
 import threading
 import time
-from typing import Callable, Iterable
+from collections.abc import Callable, Iterable
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
 from sitl.autopilot.firmware import Firmware
+from sitl.autopilot.params import stream_rate_name
 from sitl.autopilot.sim_wind import ParameterWind
+from sitl.config import load_sitl_config
 from sitl.plant import SimulatedQuadrotor
 from sitl.server.handler import PARAM_INDEX_AFTER_SET, MessageHandler
 from sitl.server.links import FaultSettings, Link
-from sitl.autopilot.params import stream_rate_name
 from sitl.server.telemetry import MAX_STREAM_RATE_HZ, STREAM_GROUPS, STREAM_RATE_GROUP, Home, StreamSchedule, Telemetry
-from sitl.config import load_sitl_config
 from stwind_companion.typedconfig import ConfigError, replace_in
 
 logger = logging.getLogger(__name__)
@@ -125,7 +125,7 @@ class FakeAutopilot:
         initial_position_ned=(0.0, 0.0, -2.0),
         initial_yaw: float = 0.0,
         signing_key: bytes | None = None,
-        on_step: Callable[["FakeAutopilot"], None] | None = None,
+        on_step: Callable[[FakeAutopilot], None] | None = None,
     ):
         config = config if config is not None else load_sitl_config()
         if home is not None:
@@ -141,12 +141,19 @@ class FakeAutopilot:
         self.seed = config.sim.seed if seed is None else int(seed)
         self.wind = wind if wind is not None else ParameterWind(config, seed=self.seed)
         self.plant = SimulatedQuadrotor(
-            config, self.wind, noise=noise, seed=self.seed, initial_position_ned=initial_position_ned,
-            initial_yaw=initial_yaw, on_ground=not airborne,
+            config,
+            self.wind,
+            noise=noise,
+            seed=self.seed,
+            initial_position_ned=initial_position_ned,
+            initial_yaw=initial_yaw,
+            on_ground=not airborne,
         )
         wind_params = self.wind.parameters if isinstance(self.wind, ParameterWind) else (0.0, 180.0, 0.0, 0.0, 90.0)
         links = list(links)
-        self.firmware = Firmware(config, self.plant, wind_params=wind_params, airborne=airborne, mavlink_channels=len(links))
+        self.firmware = Firmware(
+            config, self.plant, wind_params=wind_params, airborne=airborne, mavlink_channels=len(links)
+        )
         if isinstance(self.wind, ParameterWind):
             self.wind.attach(self.firmware.params)
         self.faults = FaultSettings.from_config(ap.faults)
@@ -189,7 +196,7 @@ class FakeAutopilot:
     def ports(self) -> list[int]:
         return [link.port for link in self.links]
 
-    def start(self) -> "FakeAutopilot":
+    def start(self) -> FakeAutopilot:
         if self._thread is not None:
             raise RuntimeError("already started")
         self._thread = threading.Thread(target=self._run_guarded, name="fake-autopilot", daemon=True)
@@ -202,7 +209,7 @@ class FakeAutopilot:
             self._thread.join(timeout_s)
         self._close_links()
 
-    def __enter__(self) -> "FakeAutopilot":
+    def __enter__(self) -> FakeAutopilot:
         return self.start()
 
     def __exit__(self, *exc) -> None:
@@ -412,7 +419,9 @@ class FakeAutopilot:
         while fw.saved_params:
             name = fw.saved_params.popleft()
             entry = fw.params.entry(name)
-            self.broadcast(self.telemetry.param_value(name, entry.value, entry.param_type, len(fw.params), PARAM_INDEX_AFTER_SET))
+            self.broadcast(
+                self.telemetry.param_value(name, entry.value, entry.param_type, len(fw.params), PARAM_INDEX_AFTER_SET)
+            )
 
     def stats(self) -> dict:
         """Counters for tests and the CLI's exit line."""

@@ -69,7 +69,10 @@ STREAM_GROUPS: dict[int, tuple[int, ...]] = {
     ),
     mavlink.MAV_DATA_STREAM_RC_CHANNELS: (mavlink.MAVLINK_MSG_ID_SERVO_OUTPUT_RAW, mavlink.MAVLINK_MSG_ID_RC_CHANNELS),
     mavlink.MAV_DATA_STREAM_RAW_CONTROLLER: (),
-    mavlink.MAV_DATA_STREAM_POSITION: (mavlink.MAVLINK_MSG_ID_GLOBAL_POSITION_INT, mavlink.MAVLINK_MSG_ID_LOCAL_POSITION_NED),
+    mavlink.MAV_DATA_STREAM_POSITION: (
+        mavlink.MAVLINK_MSG_ID_GLOBAL_POSITION_INT,
+        mavlink.MAVLINK_MSG_ID_LOCAL_POSITION_NED,
+    ),
     mavlink.MAV_DATA_STREAM_EXTRA1: (mavlink.MAVLINK_MSG_ID_ATTITUDE, mavlink.MAVLINK_MSG_ID_AHRS2),
     mavlink.MAV_DATA_STREAM_EXTRA2: (mavlink.MAVLINK_MSG_ID_VFR_HUD,),
     mavlink.MAV_DATA_STREAM_EXTRA3: (
@@ -111,7 +114,11 @@ class Home:
     def global_of(self, position_ned) -> tuple[int, int, int]:
         """(lat degE7, lon degE7, alt mm AMSL) of a local NED position."""
         lat, lon = frames.ned_offset_to_latlon(self.lat_deg, self.lon_deg, position_ned[0], position_ned[1])
-        return frames.deg_to_dege7(lat), frames.deg_to_dege7(lon), int(round(frames.m_to_mm(self.alt_m - position_ned[2])))
+        return (
+            frames.deg_to_dege7(lat),
+            frames.deg_to_dege7(lon),
+            int(round(frames.m_to_mm(self.alt_m - position_ned[2]))),
+        )
 
 
 class Telemetry:
@@ -122,7 +129,9 @@ class Telemetry:
         self.home = home
         self.default_intervals_s = dict(DEFAULT_INTERVALS_S)
         self.default_intervals_s[mavlink.MAVLINK_MSG_ID_HEARTBEAT] = 1.0 / heartbeat_hz
-        self.enc = mavlink.MAVLink(None, srcSystem=firmware.config.autopilot.sysid, srcComponent=firmware.config.autopilot.component_id)
+        self.enc = mavlink.MAVLink(
+            None, srcSystem=firmware.config.autopilot.sysid, srcComponent=firmware.config.autopilot.component_id
+        )
         self._epoch_us = int(time.time() * 1e6)
         self.builders = {
             mavlink.MAVLINK_MSG_ID_HEARTBEAT: self.heartbeat,
@@ -188,7 +197,11 @@ class Telemetry:
     def heartbeat(self):
         fw = self.fw
         return self.enc.heartbeat_encode(
-            mavlink.MAV_TYPE_QUADROTOR, mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA, fw.base_mode, int(fw.mode), fw.system_status
+            mavlink.MAV_TYPE_QUADROTOR,
+            mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA,
+            fw.base_mode,
+            int(fw.mode),
+            fw.system_status,
         )
 
     def statustext(self, severity: int, text: str):
@@ -213,14 +226,27 @@ class Telemetry:
         fw = self.fw
         t = fw.time_boot_s
         if not fw.ekf.gps_fix(t):
-            return self.enc.gps_raw_int_encode(self._us, mavlink.GPS_FIX_TYPE_NO_GPS, 0, 0, 0, 65535, 65535, 65535, 65535, 0)
+            return self.enc.gps_raw_int_encode(
+                self._us, mavlink.GPS_FIX_TYPE_NO_GPS, 0, 0, 0, 65535, 65535, 65535, 65535, 0
+            )
         truth = fw.plant.truth
         offset = fw.ekf.gps_offset(t)
         position = tuple(truth.position_ned[i] + offset[i] for i in range(3))
         lat, lon, alt = self.home.global_of(position)
         vn, ve, _ = truth.velocity_ned
         cog = int(round(math.degrees(math.atan2(ve, vn)) % 360.0 * 100.0)) % 36000
-        return self.enc.gps_raw_int_encode(self._us, mavlink.GPS_FIX_TYPE_3D_FIX, lat, lon, alt, 121, 200, int(round(math.hypot(vn, ve) * 100.0)), cog, 10)
+        return self.enc.gps_raw_int_encode(
+            self._us,
+            mavlink.GPS_FIX_TYPE_3D_FIX,
+            lat,
+            lon,
+            alt,
+            121,
+            200,
+            int(round(math.hypot(vn, ve) * 100.0)),
+            cog,
+            10,
+        )
 
     def _imu(self) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
         """(specific force in FRD m/s^2, body rates rad/s) from the truth."""
@@ -263,7 +289,9 @@ class Telemetry:
         """The built-in controller's target lean; bearings and errors 0 (no waypoint)."""
         ref = self.fw.flown
         roll, pitch, yaw = frames.euler_from_quaternion(ref.quaternion)
-        return self.enc.nav_controller_output_encode(math.degrees(roll), math.degrees(pitch), int(round(math.degrees(yaw))) % 360, 0, 0, 0.0, 0.0, 0.0)
+        return self.enc.nav_controller_output_encode(
+            math.degrees(roll), math.degrees(pitch), int(round(math.degrees(yaw))) % 360, 0, 0, 0.0, 0.0, 0.0
+        )
 
     def rc_channels(self):
         """No RC receiver: 16 channels at 0 (ArduPilot sends what it has; SITL has none)."""
@@ -284,11 +312,15 @@ class Telemetry:
 
     def battery_status(self):
         voltages = [BATTERY_MV] + [65535] * 9
-        return self.enc.battery_status_encode(0, mavlink.MAV_BATTERY_FUNCTION_UNKNOWN, mavlink.MAV_BATTERY_TYPE_UNKNOWN, 32767, voltages, 0, -1, -1, 100)
+        return self.enc.battery_status_encode(
+            0, mavlink.MAV_BATTERY_FUNCTION_UNKNOWN, mavlink.MAV_BATTERY_TYPE_UNKNOWN, 32767, voltages, 0, -1, -1, 100
+        )
 
     def highres_imu(self):
         (fx, fy, fz), (wx, wy, wz) = self._imu()
-        return self.enc.highres_imu_encode(self._us, fx, fy, fz, wx, wy, wz, 0.0, 0.0, 0.0, 1013.25, 0.0, 0.0, 25.0, 0b111111)
+        return self.enc.highres_imu_encode(
+            self._us, fx, fy, fz, wx, wy, wz, 0.0, 0.0, 0.0, 1013.25, 0.0, 0.0, 25.0, 0b111111
+        )
 
     def attitude(self):
         s = self.fw.estimate()
@@ -316,7 +348,9 @@ class Telemetry:
         home_z = fw.home_ned[2] if fw.home_ned is not None else 0.0
         vn, ve, vd = (int(round(frames.m_to_cm(v))) for v in s.velocity_ned)
         hdg = int(round(frames.rad_to_cdeg(s.yaw) % 36000.0)) % 36000
-        return self.enc.global_position_int_encode(self._ms, lat, lon, alt, int(round(frames.m_to_mm(home_z - s.position_ned[2]))), vn, ve, vd, hdg)
+        return self.enc.global_position_int_encode(
+            self._ms, lat, lon, alt, int(round(frames.m_to_mm(home_z - s.position_ned[2]))), vn, ve, vd, hdg
+        )
 
     def servo_output_raw(self):
         pwm = [int(round(1000.0 + 1000.0 * min(1.0, max(0.0, a)))) for a in self.fw.plant.motor_commands]
@@ -329,7 +363,9 @@ class Telemetry:
         air = fw.plant.wind.air_velocity_ned
         heading = int(round(math.degrees(s.yaw))) % 360
         throttle = int(round(100.0 * fw.flown.throttle_out))
-        return self.enc.vfr_hud_encode(math.hypot(air[0], air[1]), math.hypot(vn, ve), heading, throttle, self.home.alt_m - s.position_ned[2], -vd)
+        return self.enc.vfr_hud_encode(
+            math.hypot(air[0], air[1]), math.hypot(vn, ve), heading, throttle, self.home.alt_m - s.position_ned[2], -vd
+        )
 
     def attitude_target(self):
         f = self.fw.flown
@@ -340,7 +376,14 @@ class Telemetry:
         if ref is None:
             return None
         return self.enc.position_target_local_ned_encode(
-            self._ms, mavlink.MAV_FRAME_LOCAL_NED, 2048, *ref.position_ned, *ref.velocity_ned, *ref.acceleration_ned, ref.yaw, 0.0
+            self._ms,
+            mavlink.MAV_FRAME_LOCAL_NED,
+            2048,
+            *ref.position_ned,
+            *ref.velocity_ned,
+            *ref.acceleration_ned,
+            ref.yaw,
+            0.0,
         )
 
     def wind(self):
@@ -351,11 +394,16 @@ class Telemetry:
 
     def true_wind_force(self):
         fx, fy, _ = self.fw.plant.wind_force_n
-        return [self.enc.named_value_float_encode(self._ms, b"SIM_WF_N", fx), self.enc.named_value_float_encode(self._ms, b"SIM_WF_E", fy)]
+        return [
+            self.enc.named_value_float_encode(self._ms, b"SIM_WF_N", fx),
+            self.enc.named_value_float_encode(self._ms, b"SIM_WF_E", fy),
+        ]
 
     def ekf_status_report(self):
         r = self.fw.ekf_report
-        return self.enc.ekf_status_report_encode(r.flags, r.velocity_variance, r.pos_horiz_variance, r.pos_vert_variance, r.compass_variance, 0.0, 0.0)
+        return self.enc.ekf_status_report_encode(
+            r.flags, r.velocity_variance, r.pos_horiz_variance, r.pos_vert_variance, r.compass_variance, 0.0, 0.0
+        )
 
     def home_position(self):
         fw = self.fw

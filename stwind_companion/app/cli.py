@@ -13,16 +13,27 @@ log = logging.getLogger(__name__)
 
 def register(sub) -> None:
     p = sub.add_parser("run", help="fly the mission on a vehicle (or stwind-sitl) over MAVLink")
-    p.add_argument("--connect", metavar="URL", default=None,
-                   help="pymavlink URL, e.g. udpin:0.0.0.0:14550, tcp:127.0.0.1:5760, /dev/serial0,921600 "
-                        "(default: mavlink.connect)")
+    p.add_argument(
+        "--connect",
+        metavar="URL",
+        default=None,
+        help="pymavlink URL, e.g. udpin:0.0.0.0:14550, tcp:127.0.0.1:5760, /dev/serial0,921600 "
+        "(default: mavlink.connect)",
+    )
     p.add_argument("--config", metavar="FILE", default=None, help="YAML overriding config/default.yaml")
-    p.add_argument("--mission", metavar="NAME|FILE", default=None, help="hover, line, circle, figure8 or a mission YAML")
+    p.add_argument(
+        "--mission", metavar="NAME|FILE", default=None, help="hover, line, circle, figure8 or a mission YAML"
+    )
     p.add_argument("--controller", choices=CONTROLLER_NAMES, default=None)
     p.add_argument("--log-dir", metavar="DIR", default=None, help="flight logs go to a new folder in DIR")
     p.add_argument("--engage", choices=("auto", "on_guided"), default=None, help="override supervisor.engage")
-    p.add_argument("--time-scale", type=float, default=1.0, metavar="N",
-                   help="vehicle seconds per wall second (a simulator at --speedup N); 1 on a real vehicle")
+    p.add_argument(
+        "--time-scale",
+        type=float,
+        default=1.0,
+        metavar="N",
+        help="vehicle seconds per wall second (a simulator at --speedup N); 1 on a real vehicle",
+    )
     p.set_defaults(func=run_main)
 
     p = sub.add_parser("demo", help="auto take-off, paper-circle in 5 N, wind alarm, LAND, against the fake autopilot")
@@ -57,8 +68,14 @@ def run_main(args) -> int:
         config = replace_in(config, "supervisor.engage", args.engage)
     if not args.time_scale > 0:
         raise CommandError(f"--time-scale must be > 0, got {args.time_scale}")
-    flight = Flight(config, url=args.connect, mission=args.mission, controller=args.controller,
-                    log_dir=args.log_dir, time_scale=args.time_scale)
+    flight = Flight(
+        config,
+        url=args.connect,
+        mission=args.mission,
+        controller=args.controller,
+        log_dir=args.log_dir,
+        time_scale=args.time_scale,
+    )
     # the service: sd_notify, SIGTERM -> exit mode, restart-in-flight policy around connect + run
     service = ServiceRun(config, flight)
     try:
@@ -67,8 +84,16 @@ def run_main(args) -> int:
         raise CommandError(str(exc)) from None
     finally:
         summary = flight.close()
-    print(json.dumps({"outcome": summary.get("outcome", {}).get("reason"), "metrics": summary.get("metrics"),
-                      "log_folder": summary.get("log_folder")}, default=str))
+    print(
+        json.dumps(
+            {
+                "outcome": summary.get("outcome", {}).get("reason"),
+                "metrics": summary.get("metrics"),
+                "log_folder": summary.get("log_folder"),
+            },
+            default=str,
+        )
+    )
     return code
 
 

@@ -89,8 +89,10 @@ def demo_wind_profile(scale: float = 1.0):
     from sitl.plant.wind import RampForce, SumForce
 
     extra = (RAMP_TO_N - PAPER_WIND_N) * scale
-    return SumForce(RampForce((0.0, PAPER_WIND_N * scale, 0.0), 5.0, 2.0),
-                    RampForce((0.0, extra, 0.0), RAMP_START_S, (RAMP_TO_N - PAPER_WIND_N) / RAMP_RATE_N_S))
+    return SumForce(
+        RampForce((0.0, PAPER_WIND_N * scale, 0.0), 5.0, 2.0),
+        RampForce((0.0, extra, 0.0), RAMP_START_S, (RAMP_TO_N - PAPER_WIND_N) / RAMP_RATE_N_S),
+    )
 
 
 def wind_scale(plant) -> float:
@@ -146,13 +148,22 @@ def demo_configs(config_path=None, vehicle: str = DEFAULT_VEHICLE, sitl_config_p
 
     cfg = load_config(config_path, overrides=DEMO_OVERRIDES)
     stale_hover = vehicle == DEFAULT_VEHICLE and sitl_config_path is None
-    plant = load_plant(vehicle, sitl_config_path, overrides={"autopilot": PAPER_VEHICLE_AUTOPILOT} if stale_hover else None)
+    plant = load_plant(
+        vehicle, sitl_config_path, overrides={"autopilot": PAPER_VEHICLE_AUTOPILOT} if stale_hover else None
+    )
     check_pair(cfg, plant)
     return cfg, plant
 
 
-def run_demo(speedup: float | None = None, out_dir: str | Path = "stwind-demo", config_path=None,
-             on_status=None, plot: bool = True, vehicle: str = DEFAULT_VEHICLE, sitl_config_path=None) -> tuple[int, dict]:
+def run_demo(
+    speedup: float | None = None,
+    out_dir: str | Path = "stwind-demo",
+    config_path=None,
+    on_status=None,
+    plot: bool = True,
+    vehicle: str = DEFAULT_VEHICLE,
+    sitl_config_path=None,
+) -> tuple[int, dict]:
     """Fly the demo; returns (exit status, summary). Lock-step unless ``speedup`` is given."""
     from sitl.server import FakeAutopilot
     from stwind_companion.app.plot import plot_flight
@@ -174,7 +185,9 @@ def run_demo(speedup: float | None = None, out_dir: str | Path = "stwind-demo", 
         autopilot.stop()
     summary["autopilot"] = autopilot.stats()
     summary["wall_time_s"] = time.monotonic() - wall0
-    alarm_level = flight.supervisor.alarm.alarm_force_n if flight is not None and flight.supervisor is not None else math.nan
+    alarm_level = (
+        flight.supervisor.alarm.alarm_force_n if flight is not None and flight.supervisor is not None else math.nan
+    )
     summary.update(_alarm_delay(flight, wind, alarm_level))
     if plot and flight is not None:
         summary["figure"] = str(plot_flight(flight.folder))
@@ -219,7 +232,8 @@ def print_summary(summary: dict, file=sys.stdout) -> None:
         f"{(m.get('force_relative_error') or math.nan) * 100:.1f} % RMS of the true force (t > 15 s)",
         f"alarm:    at mission t = {summary.get('alarm_mission_s', math.nan):.2f} s, "
         f"{summary.get('alarm_delay_s', math.nan):.2f} s after the true force crossed the alarm level",
-        f"landing:  {o.get('reason', '-')}" + (f", touchdown at t = {o['touchdown_time_s']:.1f} s" if o.get("touchdown_time_s") else ""),
+        f"landing:  {o.get('reason', '-')}"
+        + (f", touchdown at t = {o['touchdown_time_s']:.1f} s" if o.get("touchdown_time_s") else ""),
         f"logs:     {summary.get('log_folder')}  figure: {summary.get('figure', '-')}",
         f"wall:     {summary.get('wall_time_s', math.nan):.1f} s for {summary.get('autopilot', {}).get('sim_time_s', math.nan):.1f} s simulated",
     ]
@@ -237,8 +251,14 @@ def main(args) -> int:
         elif not args.json:
             print(line, flush=True)
 
-    code, summary = run_demo(speedup=args.speedup, out_dir=args.out, config_path=args.config, on_status=status,
-                             vehicle=args.vehicle, sitl_config_path=args.sitl_config)
+    code, summary = run_demo(
+        speedup=args.speedup,
+        out_dir=args.out,
+        config_path=args.config,
+        on_status=status,
+        vehicle=args.vehicle,
+        sitl_config_path=args.sitl_config,
+    )
     if live:
         print()
     if args.json:

@@ -80,5 +80,7 @@ class ThrustScale:
         """One sample; ``requested_unscaled_n`` is the last setpoint's thrust under the
         reported hover throttle alone, None when the companion was not commanding."""
         dt = dt_s if dt_s is not None and 0.0 < dt_s <= MAX_GAP_S else 0.0
-        self.mapping.scale = self.estimator.update(state.velocity_ned[2], requested_unscaled_n, state.roll, state.pitch, dt)
+        self.mapping.scale = self.estimator.update(
+            state.velocity_ned[2], requested_unscaled_n, state.roll, state.pitch, dt
+        )
         return self.mapping.scale

@@ -42,8 +42,9 @@ class _HoverPeer(threading.Thread):
 
     def __init__(self, port: int, rate_hz: float, samples: int):
         super().__init__(daemon=True, name="latency-peer")
-        self.conn = mavutil.mavlink_connection(f"udpout:127.0.0.1:{port}", source_system=1, source_component=1,
-                                               dialect="ardupilotmega")
+        self.conn = mavutil.mavlink_connection(
+            f"udpout:127.0.0.1:{port}", source_system=1, source_component=1, dialect="ardupilotmega"
+        )
         self.period = 1.0 / rate_hz
         self.samples = samples
         self.sent: dict[int, float] = {}
@@ -89,12 +90,13 @@ def _stats_us(values_s: list[float]) -> dict:
     return {"median_us": float(np.median(a)), "p99_us": float(np.percentile(a, 99)), "n": int(a.size)}
 
 
-def measure_loop_latency(config=None, samples: int = 2000, rate_hz: float = 200.0, controller: str | None = None,
-                         warmup: int = 50) -> dict:
+def measure_loop_latency(
+    config=None, samples: int = 2000, rate_hz: float = 200.0, controller: str | None = None, warmup: int = 50
+) -> dict:
     """Median and p99 (us) of the companion's loop latency over loopback; see the module."""
+    from stwind_companion.alarm import ANGLE_MAX_UNREAD_DEG
     from stwind_companion.app.flightlog import FlightLog
     from stwind_companion.app.mission import load_mission
-    from stwind_companion.alarm import ANGLE_MAX_UNREAD_DEG
     from stwind_companion.app.runner import DEFAULT_HOVER_THROTTLE
     from stwind_companion.app.supervisor import Supervisor
     from stwind_companion.config import load_config, replace_in
@@ -109,12 +111,19 @@ def measure_loop_latency(config=None, samples: int = 2000, rate_hz: float = 200.
         vehicle = VehicleLink.open(config, f"udpin:127.0.0.1:{port}", tlog_path=flight_log.tlog_path)
         try:
             # The peer stands for an autopilot with ArduCopter's defaults (ANGLE_MAX 30 deg, MOT_THST_HOVER).
-            sup = Supervisor(config, vehicle, make_controller(controller or config.controller.name, config),
-                             load_mission(config, "hover"), hover_throttle=DEFAULT_HOVER_THROTTLE,
-                             autopilot_angle_max_rad=math.radians(ANGLE_MAX_UNREAD_DEG), flight_log=flight_log)
+            sup = Supervisor(
+                config,
+                vehicle,
+                make_controller(controller or config.controller.name, config),
+                load_mission(config, "hover"),
+                hover_throttle=DEFAULT_HOVER_THROTTLE,
+                autopilot_angle_max_rad=math.radians(ANGLE_MAX_UNREAD_DEG),
+                flight_log=flight_log,
+            )
             last_position: dict = {}
             vehicle.message_hooks.append(
-                lambda m: last_position.__setitem__("t", m._timestamp) if m.get_type() == "LOCAL_POSITION_NED" else None)
+                lambda m: last_position.__setitem__("t", m._timestamp) if m.get_type() == "LOCAL_POSITION_NED" else None
+            )
             send = vehicle.send_setpoint
 
             def timed_send(setpoint, time_boot_ms):

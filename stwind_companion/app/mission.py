@@ -26,7 +26,6 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-
 from stwind_companion import trajectory
 from stwind_companion.config import ConfigError
 from stwind_companion.control.types import Vec3
@@ -91,7 +90,9 @@ def _from_file(config, path: Path) -> Mission:
     where = str(path)
     data = load_yaml(path, "mission file", MissionError)
     if not isinstance(data, dict) or "type" not in data:
-        raise MissionError(f"{where}: a mission file is a mapping with a 'type' ({', '.join(BUILTIN + ('waypoints',))})")
+        raise MissionError(
+            f"{where}: a mission file is a mapping with a 'type' ({', '.join(BUILTIN + ('waypoints',))})"
+        )
     kind = data.pop("type")
     altitude = _number(where, "altitude_m", data.pop("altitude_m", config.mission.altitude_m))
     if kind == "waypoints":
@@ -104,7 +105,9 @@ def _from_file(config, path: Path) -> Mission:
         raise MissionError(f"{where}: unknown mission type {kind!r}; known: {', '.join(BUILTIN + ('waypoints',))}")
     for key, value in data.items():
         if key not in allowed:
-            raise MissionError(f"{where}: unknown key {key!r} for a {kind} mission (known: {', '.join(sorted(allowed))})")
+            raise MissionError(
+                f"{where}: unknown key {key!r} for a {kind} mission (known: {', '.join(sorted(allowed))})"
+            )
         if key == "points_ned":
             if not isinstance(value, list) or not value:
                 raise MissionError(f"{where}: points_ned must be a non-empty list of [north, east, down] points")

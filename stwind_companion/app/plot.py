@@ -25,8 +25,12 @@ def _summary(folder: Path) -> dict:
         return {}
 
 
-def plot_flight(folder: str | Path, out: str | Path | None = None, warn_force_n: float | None = None,
-                alarm_force_n: float | None = None) -> Path:
+def plot_flight(
+    folder: str | Path,
+    out: str | Path | None = None,
+    warn_force_n: float | None = None,
+    alarm_force_n: float | None = None,
+) -> Path:
     """Write the flight's figure (default ``LOG_DIR/flight.png``); returns its path."""
     plt = pyplot()
 
@@ -47,8 +51,13 @@ def plot_flight(folder: str | Path, out: str | Path | None = None, warn_force_n:
     fig, (ax_xy, ax_e, ax_f) = plt.subplots(1, 3, figsize=(17, 5.5))
     ax_xy.plot(a["ref_y_m"][has_ref], a["ref_x_m"][has_ref], "k--", lw=1.2, label="reference")
     ax_xy.plot(a["y_m"], a["x_m"], color="0.7", lw=0.8, label="whole flight")
-    ax_xy.plot(np.where(tracking, a["y_m"], np.nan), np.where(tracking, a["x_m"], np.nan), "C0", lw=1.2,
-               label="tracking (companion in control)")
+    ax_xy.plot(
+        np.where(tracking, a["y_m"], np.nan),
+        np.where(tracking, a["x_m"], np.nan),
+        "C0",
+        lw=1.2,
+        label="tracking (companion in control)",
+    )
     finish_map_axes(ax_xy)
 
     err = np.hypot(a["x_m"] - a["ref_x_m"], a["y_m"] - a["ref_y_m"])
@@ -60,8 +69,10 @@ def plot_flight(folder: str | Path, out: str | Path | None = None, warn_force_n:
     metrics = summary.get("metrics", {})
     if metrics.get("rmse_m") is not None:
         steady = metrics.get("rmse_steady_m")
-        ax_e.set_title(f"tracking error: RMSE {metrics['rmse_m'] * 100:.1f} cm"
-                       + (f", steady {steady * 100:.1f} cm" if steady is not None else ""))
+        ax_e.set_title(
+            f"tracking error: RMSE {metrics['rmse_m'] * 100:.1f} cm"
+            + (f", steady {steady * 100:.1f} cm" if steady is not None else "")
+        )
     else:
         ax_e.set_title("tracking error")
     ax_e.legend(fontsize=8)

@@ -63,8 +63,10 @@ def flight_metrics(record, alarm_force_n: float) -> dict:
     steady = t_m > STEADY_AFTER_S
     est = np.asarray(record.wind_n)
     out.update(
-        mse_x_m2=float(np.mean(err[:, 0] ** 2)), mse_y_m2=float(np.mean(err[:, 1] ** 2)),
-        rmse_m=float(np.sqrt(np.mean(e_h ** 2))), max_error_m=float(e_h.max()),
+        mse_x_m2=float(np.mean(err[:, 0] ** 2)),
+        mse_y_m2=float(np.mean(err[:, 1] ** 2)),
+        rmse_m=float(np.sqrt(np.mean(e_h**2))),
+        max_error_m=float(e_h.max()),
         rmse_steady_m=float(np.sqrt(np.mean(e_h[steady] ** 2))) if steady.any() else None,
         peak_wind_estimate_n=float(np.hypot(est[:, 0], est[:, 1]).max()),
     )
@@ -77,16 +79,25 @@ def flight_metrics(record, alarm_force_n: float) -> dict:
             d = est[idx][win] - tw[win]
             mag = float(np.mean(np.hypot(tw[win, 0], tw[win, 1])))
             rms = float(np.sqrt(np.mean(d[:, 0] ** 2 + d[:, 1] ** 2)))
-            out.update(force_rms_error_n=rms, force_relative_error=rms / mag if mag > 0.05 else None,
-                       true_wind_mean_n=mag)
+            out.update(
+                force_rms_error_n=rms, force_relative_error=rms / mag if mag > 0.05 else None, true_wind_mean_n=mag
+            )
     return out
 
 
 class Flight:
     """Connect to an autopilot and fly one mission with the supervisor."""
 
-    def __init__(self, config, *, url: str | None = None, mission: str | None = None, controller: str | None = None,
-                 log_dir: str | Path | None = None, time_scale: float = 1.0):
+    def __init__(
+        self,
+        config,
+        *,
+        url: str | None = None,
+        mission: str | None = None,
+        controller: str | None = None,
+        log_dir: str | Path | None = None,
+        time_scale: float = 1.0,
+    ):
         self.config = config
         self.url = url or config.mavlink.connect
         self.mission = load_mission(config, mission)
@@ -108,8 +119,13 @@ class Flight:
         cfg = self.config
         tlog = self.flight_log.tlog_path if cfg.logging.tlog else None
         self.flight_log.event(None, "state", f"CONNECTING to {self.url}")
-        log.info("CONNECTING to %s (mission %s, controller %s, logs in %s)", self.url, self.mission.name,
-                 self.controller_name, self.folder)
+        log.info(
+            "CONNECTING to %s (mission %s, controller %s, logs in %s)",
+            self.url,
+            self.mission.name,
+            self.controller_name,
+            self.folder,
+        )
         self.vehicle = vehicle = VehicleLink.open(cfg, self.url, tlog_path=tlog, clock=self.clock)
         vehicle.wait_heartbeat(HEARTBEAT_WAIT_S)
         report = vehicle.setup_streams(cfg.mavlink.streams)
@@ -122,19 +138,40 @@ class Flight:
         angle_max = vehicle.read_angle_max_rad()
         hover = vehicle.read_hover_throttle()
         if hover is None:
-            log.warning("MOT_THST_HOVER unreadable: assuming %.2f, the online thrust scale will correct it", DEFAULT_HOVER_THROTTLE)
+            log.warning(
+                "MOT_THST_HOVER unreadable: assuming %.2f, the online thrust scale will correct it",
+                DEFAULT_HOVER_THROTTLE,
+            )
         watchdog = vehicle.probe_param("STW_WD_MODE")
-        self.info = ConnectInfo(guid, angle_max, hover or DEFAULT_HOVER_THROTTLE, hover is not None,
-                                dict(report.interval_result), None if watchdog is None else int(watchdog))
+        self.info = ConnectInfo(
+            guid,
+            angle_max,
+            hover or DEFAULT_HOVER_THROTTLE,
+            hover is not None,
+            dict(report.interval_result),
+            None if watchdog is None else int(watchdog),
+        )
         if watchdog is None:
-            log.info("no companion watchdog on the autopilot (STW_WD_MODE): a link loss levels the vehicle "
-                     "after GUID_TIMEOUT and it drifts (docs/arducopter.md#companion-watchdog)")
+            log.info(
+                "no companion watchdog on the autopilot (STW_WD_MODE): a link loss levels the vehicle "
+                "after GUID_TIMEOUT and it drifts (docs/arducopter.md#companion-watchdog)"
+            )
         if angle_max is not None:
-            log.info("autopilot ANGLE_MAX %.0f deg: LAND holds up to %.1f N", math.degrees(angle_max),
-                     land_capacity_n(cfg.vehicle.mass_kg, angle_max))
-        self.supervisor = Supervisor(cfg, vehicle, self.controller, self.mission, hover_throttle=self.info.hover_throttle,
-                                     autopilot_angle_max_rad=angle_max, flight_log=self.flight_log,
-                                     watchdog_mode=self.info.watchdog_mode)
+            log.info(
+                "autopilot ANGLE_MAX %.0f deg: LAND holds up to %.1f N",
+                math.degrees(angle_max),
+                land_capacity_n(cfg.vehicle.mass_kg, angle_max),
+            )
+        self.supervisor = Supervisor(
+            cfg,
+            vehicle,
+            self.controller,
+            self.mission,
+            hover_throttle=self.info.hover_throttle,
+            autopilot_angle_max_rad=angle_max,
+            flight_log=self.flight_log,
+            watchdog_mode=self.info.watchdog_mode,
+        )
         return self.info
 
     # --- the loop --------------------------------------------------------------------
@@ -162,8 +199,11 @@ class Flight:
     def summary(self) -> dict:
         sup = self.supervisor
         out = {
-            "url": self.url, "mission": self.mission.name, "controller": self.controller_name,
-            "log_folder": str(self.folder), "wall_time_s": time.monotonic() - self.wall_start,
+            "url": self.url,
+            "mission": self.mission.name,
+            "controller": self.controller_name,
+            "log_folder": str(self.folder),
+            "wall_time_s": time.monotonic() - self.wall_start,
             "connect": asdict(self.info) if self.info else None,
         }
         if sup is not None:

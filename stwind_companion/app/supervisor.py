@@ -52,12 +52,12 @@ from stwind_companion.app.estimation import ThrustScale, WindMonitor
 from stwind_companion.control import thrust_acceleration_xy
 from stwind_companion.control.controllers import MIN_THRUST_COSINE
 from stwind_companion.control.types import Reference
-from stwind_companion.trajectory import Join
 from stwind_companion.frames import GRAVITY_M_S2, euler_from_quaternion, tilt_angle
 from stwind_companion.mavlink.commands import OptionalParamRead, TxStatus
 from stwind_companion.mavlink.setpoint import SetpointEncoder, SetpointError
 from stwind_companion.mavlink.telemetry import MODE_GUIDED, MODE_LAND
 from stwind_companion.mavlink.vehicle import land_capacity_n
+from stwind_companion.trajectory import Join
 
 log = logging.getLogger(__name__)
 
@@ -84,7 +84,7 @@ OVERDUE_PROBE_PERIOD_S = 0.1
 """TIMESYNC probe period (vehicle s) while an answer is overdue."""
 
 
-class FlightState(str, enum.Enum):
+class FlightState(enum.StrEnum):
     CONNECTING = "CONNECTING"
     WAITING_HEALTHY = "WAITING_HEALTHY"
     ENGAGING = "ENGAGING"
@@ -96,8 +96,13 @@ class FlightState(str, enum.Enum):
     DONE = "DONE"
 
 
-FLYING_STATES = (FlightState.TAKEOFF, FlightState.TRACKING, FlightState.LANDING, FlightState.LINK_LOST,
-                 FlightState.YIELDED)
+FLYING_STATES = (
+    FlightState.TAKEOFF,
+    FlightState.TRACKING,
+    FlightState.LANDING,
+    FlightState.LINK_LOST,
+    FlightState.YIELDED,
+)
 
 
 @dataclass
@@ -133,8 +138,18 @@ class TrackingRecord:
 class Supervisor:
     """Drives one flight; call :meth:`step` after every ``vehicle.pump``."""
 
-    def __init__(self, config, vehicle, controller, mission, *, hover_throttle: float,
-                 autopilot_angle_max_rad: float | None = None, flight_log=None, watchdog_mode: int | None = None):
+    def __init__(
+        self,
+        config,
+        vehicle,
+        controller,
+        mission,
+        *,
+        hover_throttle: float,
+        autopilot_angle_max_rad: float | None = None,
+        flight_log=None,
+        watchdog_mode: int | None = None,
+    ):
         self.config = config
         self.watchdog_mode = watchdog_mode
         """The mode the autopilot's companion watchdog switches to when our setpoints stop
@@ -167,14 +182,14 @@ class Supervisor:
         self._state_since = vehicle.now()
         self._last_sample = None
         self._last_sample_at: float | None = None
-        self._ground = None            # (x, y, z) NED of the ground, tracked while disarmed
+        self._ground = None  # (x, y, z) NED of the ground, tracked while disarmed
         self._engage_step: str | None = None
         self._engage_started = 0.0
         self._tx = None
         self._retry_at: float | None = None
         self._takeoff_t0: float | None = None
-        self._traj = None                # the mission as flown: joined from the vehicle's state
-        self._mission_traj = None        # the mission itself
+        self._traj = None  # the mission as flown: joined from the vehicle's state
+        self._mission_traj = None  # the mission itself
         self._flown_thrust_n: float | None = None  # thrust the vehicle flew over the last step
         self._mission_t0 = 0.0
         self._shift = (0.0, 0.0, 0.0)  # accumulated EKF position resets
@@ -183,7 +198,7 @@ class Supervisor:
         self._land_retry_at: float | None = None
         self._lost_from: FlightState | None = None
         self._touch_since: float | None = None
-        self._last_setpoint = None       # sent on the previous sample
+        self._last_setpoint = None  # sent on the previous sample
         self._last_ref: Reference | None = None
         self._armed_seen = False
         self._disarm_tx = None
@@ -294,8 +309,13 @@ class Supervisor:
             return
         capacity = land_capacity_n(self.config.vehicle.mass_kg, angle_max_rad)
         if self.alarm.alarm_force_n > CAPACITY_MARGIN * capacity:
-            self._event("config", f"wind alarm {self.alarm.alarm_force_n:.3g} N above 75% of the LAND capacity "
-                        f"{capacity:.1f} N (ANGLE_MAX {math.degrees(angle_max_rad):.0f} deg)", "WARNING", logging.WARNING)
+            self._event(
+                "config",
+                f"wind alarm {self.alarm.alarm_force_n:.3g} N above 75% of the LAND capacity "
+                f"{capacity:.1f} N (ANGLE_MAX {math.degrees(angle_max_rad):.0f} deg)",
+                "WARNING",
+                logging.WARNING,
+            )
 
     # --- mode / override ----------------------------------------------------------------
 
@@ -384,8 +404,14 @@ class Supervisor:
             self._shift = tuple(a + b for a, b in zip(self._shift, sample.position_reset_ned))
             if self._ground is not None:
                 self._ground = tuple(a + b for a, b in zip(self._ground, sample.position_reset_ned))
-            self._event("telemetry", "EKF position reset of (%.2f, %.2f, %.2f) m: reference shifted" % sample.position_reset_ned,
-                        "WARNING", logging.WARNING)
+            self._event(
+                "telemetry",
+                "EKF position reset of ({:.2f}, {:.2f}, {:.2f}) m: reference shifted".format(
+                    *sample.position_reset_ned
+                ),
+                "WARNING",
+                logging.WARNING,
+            )
         if not armed:
             self._ground = state.position_ned
         self._last_sample_at = sample.received_at
@@ -407,7 +433,9 @@ class Supervisor:
             force = (0.0, 0.0)
         self._flown_thrust_n = applied
         if self.state is FlightState.LINK_LOST or (
-            self.state in (FlightState.TRACKING, FlightState.LANDING) and gap is not None and gap > self.link_cfg.timeout_s
+            self.state in (FlightState.TRACKING, FlightState.LANDING)
+            and gap is not None
+            and gap > self.link_cfg.timeout_s
         ):
             self._link_back(gap if gap is not None else math.inf)
             if self.done:
@@ -419,8 +447,10 @@ class Supervisor:
         if self.state in FLYING_STATES:
             self._alarm(state.time_s, force)
         if self.state is FlightState.TRACKING and self._latency_too_high(state.time_s):
-            self._begin_landing(f"link latency {self.decoder.latency.estimate_s(state.time_s) * 1000:.0f} ms above "
-                                f"link.latency_max_s {self.link_cfg.latency_max_s * 1000:.0f} ms")
+            self._begin_landing(
+                f"link latency {self.decoder.latency.estimate_s(state.time_s) * 1000:.0f} ms above "
+                f"link.latency_max_s {self.link_cfg.latency_max_s * 1000:.0f} ms"
+            )
 
         ref = None
         setpoint = None
@@ -439,7 +469,9 @@ class Supervisor:
                 # the laws act on the state predicted latency_s ahead, so on the
                 # reference there too (docs/method.md#latency); the log keeps ref at t
                 lead = self.ctl.latency_s
-                setpoint = self._command(sample, ref if lead <= 0.0 else self._shifted(self._traj.reference(t_m + lead)))
+                setpoint = self._command(
+                    sample, ref if lead <= 0.0 else self._shifted(self._traj.reference(t_m + lead))
+                )
                 self._record(state, t_m, ref, force)
         if self.state is FlightState.LANDING:
             # Until the autopilot accepts LAND the companion keeps the vehicle where it is;
@@ -533,12 +565,17 @@ class Supervisor:
             return False, "no heartbeat"
         if not self.decoder.ekf_healthy(self.sup.ekf_required_flags):
             flags = self.decoder.ekf_flags
-            return False, f"EKF flags {flags if flags is not None else 'not received'} (need {self.sup.ekf_required_flags})"
+            return (
+                False,
+                f"EKF flags {flags if flags is not None else 'not received'} (need {self.sup.ekf_required_flags})",
+            )
         if len(self.decoder.latency.samples) < LATENCY_SAMPLES_NEEDED:
             return False, "measuring the link latency (TIMESYNC)"
         if self._latency_too_high(self.decoder.time_boot_s):
-            return False, (f"link latency {self.decoder.latency.median_s * 1000:.0f} ms above link.latency_max_s "
-                           f"{self.link_cfg.latency_max_s * 1000:.0f} ms: not engaging")
+            return False, (
+                f"link latency {self.decoder.latency.median_s * 1000:.0f} ms above link.latency_max_s "
+                f"{self.link_cfg.latency_max_s * 1000:.0f} ms: not engaging"
+            )
         return True, "healthy"
 
     def _latency_too_high(self, now_s: float | None) -> bool:
@@ -558,11 +595,16 @@ class Supervisor:
         status = self.decoder.status
         if healthy and not self._watchdog_asked and self.watchdog_mode is None:
             self._watchdog_asked = True
-            self._watchdog_read = self.vehicle.submit(OptionalParamRead("STW_WD_MODE", self.config.mavlink.param_timeout_s))
+            self._watchdog_read = self.vehicle.submit(
+                OptionalParamRead("STW_WD_MODE", self.config.mavlink.param_timeout_s)
+            )
         if self.policy == "auto":
             if status is not None and status.armed:
-                self._finish(False, "vehicle already armed: auto engage starts from a disarmed vehicle on the ground",
-                             error="already armed")
+                self._finish(
+                    False,
+                    "vehicle already armed: auto engage starts from a disarmed vehicle on the ground",
+                    error="already armed",
+                )
             elif healthy:
                 self._engage_started = self.vehicle.now()
                 self._set_state(FlightState.ENGAGING, "vehicle healthy: GUIDED, arm, take off")
@@ -597,8 +639,12 @@ class Supervisor:
         if self.alarm.alarmed:
             if not self._reengage_refused:
                 self._reengage_refused = True
-                self._event("engage", "GUIDED selected after a wind alarm: companion does not re-engage; land manually",
-                            "CRITICAL", logging.ERROR)
+                self._event(
+                    "engage",
+                    "GUIDED selected after a wind alarm: companion does not re-engage; land manually",
+                    "CRITICAL",
+                    logging.ERROR,
+                )
             return
         if self._altitude(sample.state) > self.sup.airborne_altitude_m:
             self._engage_here(sample, "pilot selected GUIDED again")
@@ -621,7 +667,9 @@ class Supervisor:
         thrust, disturbance = self._vehicle_effort(state)
         a_thr = thrust_acceleration_xy(thrust, self.ctl.mass_kg, state.roll, state.pitch, state.yaw)
         accel = (a_thr[0] + disturbance[0], a_thr[1] + disturbance[1], 0.0)
-        start = Reference(tuple(p - d for p, d in zip(state.position_ned, self._shift)), tuple(state.velocity_ned), accel)  # type: ignore[arg-type]
+        start = Reference(
+            tuple(p - d for p, d in zip(state.position_ned, self._shift)), tuple(state.velocity_ned), accel
+        )  # type: ignore[arg-type]
         eng = self.config.controller.engagement
         self._traj = Join(self._mission_traj, start, t_mission, eng.accel_max_m_s2, eng.jerk_max_m_s3)
         self.ctl.engage(state, self._shifted(self._traj.reference(t_mission)), thrust, disturbance)
@@ -682,16 +730,23 @@ class Supervisor:
             if state.time_s - self._touch_since < self.sup.touchdown_hold_s:
                 return
             self.outcome.touchdown_time_s = state.time_s
-            self._event("land", f"touchdown at t={state.time_s:.1f} s, {self._altitude(state):.2f} m above take-off ground",
-                        "INFO")
+            self._event(
+                "land",
+                f"touchdown at t={state.time_s:.1f} s, {self._altitude(state):.2f} m above take-off ground",
+                "INFO",
+            )
         if status is None or not status.armed:
             return  # _check_mode finishes on the disarm
         waited = state.time_s - self.outcome.touchdown_time_s
         if waited < self.sup.disarm_wait_s or self.outcome.landed_still_armed:
             return
         self.outcome.landed_still_armed = True
-        self._event("land", f"landed, still armed ({waited:.1f} s after touchdown): the autopilot's land detector "
-                    "did not fire", "CRITICAL", logging.ERROR)
+        self._event(
+            "land",
+            f"landed, still armed ({waited:.1f} s after touchdown): the autopilot's land detector did not fire",
+            "CRITICAL",
+            logging.ERROR,
+        )
         if self.sup.disarm_on_touchdown:
             self._disarm_tx = self.vehicle.disarm()
         else:
@@ -714,21 +769,39 @@ class Supervisor:
         truth = self._true_wind()
         cfx, cfy = self.ctl.wind_force_estimate_n
         row = {
-            "time_s": st.time_s, "state": self.state.value, "mode": status.mode if status else "",
-            "armed": int(bool(status and status.armed)), "commanding": int(setpoint is not None),
-            "x_m": st.position_ned[0], "y_m": st.position_ned[1], "z_m": st.position_ned[2],
-            "vx_m_s": st.velocity_ned[0], "vy_m_s": st.velocity_ned[1], "vz_m_s": st.velocity_ned[2],
-            "roll_rad": st.roll, "pitch_rad": st.pitch, "yaw_rad": st.yaw,
-            "wind_fx_n": force[0], "wind_fy_n": force[1], "wind_n": math.hypot(*force),
-            "ctl_wind_fx_n": cfx, "ctl_wind_fy_n": cfy, "alarm_level": int(self.alarm.level),
+            "time_s": st.time_s,
+            "state": self.state.value,
+            "mode": status.mode if status else "",
+            "armed": int(bool(status and status.armed)),
+            "commanding": int(setpoint is not None),
+            "x_m": st.position_ned[0],
+            "y_m": st.position_ned[1],
+            "z_m": st.position_ned[2],
+            "vx_m_s": st.velocity_ned[0],
+            "vy_m_s": st.velocity_ned[1],
+            "vz_m_s": st.velocity_ned[2],
+            "roll_rad": st.roll,
+            "pitch_rad": st.pitch,
+            "yaw_rad": st.yaw,
+            "wind_fx_n": force[0],
+            "wind_fy_n": force[1],
+            "wind_n": math.hypot(*force),
+            "ctl_wind_fx_n": cfx,
+            "ctl_wind_fy_n": cfy,
+            "alarm_level": int(self.alarm.level),
             "thrust_scale": self.thrust.scale,
         }
         if ref is not None:
             row.update(zip(("ref_x_m", "ref_y_m", "ref_z_m"), ref.position_ned))
             row.update(zip(("ref_vx_m_s", "ref_vy_m_s", "ref_vz_m_s"), ref.velocity_ned))
         if setpoint is not None:
-            row.update(cmd_roll_rad=setpoint.roll, cmd_pitch_rad=setpoint.pitch, cmd_yaw_rad=setpoint.yaw,
-                       cmd_thrust_n=setpoint.thrust_n, cmd_thrust_normalized=setpoint.thrust_normalized)
+            row.update(
+                cmd_roll_rad=setpoint.roll,
+                cmd_pitch_rad=setpoint.pitch,
+                cmd_yaw_rad=setpoint.yaw,
+                cmd_thrust_n=setpoint.thrust_n,
+                cmd_thrust_normalized=setpoint.thrust_normalized,
+            )
         if truth is not None:
             row.update(true_wind_fx_n=truth[0], true_wind_fy_n=truth[1])
         self.log.row(row)
@@ -739,12 +812,19 @@ class Supervisor:
         """Telemetry is back after ``gap`` s of vehicle time: resume, yield or land."""
         resumed = self._lost_from or self.state
         self._lost_from = None
-        if gap <= self.link_cfg.timeout_s and resumed in (FlightState.TAKEOFF, FlightState.TRACKING, FlightState.LANDING):
+        if gap <= self.link_cfg.timeout_s and resumed in (
+            FlightState.TAKEOFF,
+            FlightState.TRACKING,
+            FlightState.LANDING,
+        ):
             # the vehicle's clock shows no gap: this host (or the simulator) stalled, the
             # link did not; the vehicle flew the last setpoint throughout, so the
             # controller's state is still its own and the flight goes on unchanged
-            self._event("link", f"no gap in the vehicle's clock ({gap:.2f} s): this host stalled, not the link",
-                        level=logging.WARNING)
+            self._event(
+                "link",
+                f"no gap in the vehicle's clock ({gap:.2f} s): this host stalled, not the link",
+                level=logging.WARNING,
+            )
             self._set_state(resumed, "host stall, not a link loss")
             return
         self.outcome.link_losses.append((self._last_sample.state.time_s, gap))
@@ -779,16 +859,22 @@ class Supervisor:
         now = self.vehicle.now()
         if self.state is FlightState.WAITING_HEALTHY and self.policy == "auto":
             if now - self._state_since > self.sup.healthy_timeout_s:
-                self._finish(False, f"vehicle not healthy after {self.sup.healthy_timeout_s:g} s: {self._healthy()[1]}",
-                             error="not healthy")
+                self._finish(
+                    False,
+                    f"vehicle not healthy after {self.sup.healthy_timeout_s:g} s: {self._healthy()[1]}",
+                    error="not healthy",
+                )
         elif self.state is FlightState.ENGAGING:
             self._engaging(now)
         watched = self.state in (FlightState.TAKEOFF, FlightState.TRACKING) or (
-            self.state is FlightState.LANDING and not self._land_accepted())  # still holding the vehicle
+            self.state is FlightState.LANDING and not self._land_accepted()
+        )  # still holding the vehicle
         if watched:
             if self._last_sample_at is not None and now - self._last_sample_at > self.link_cfg.timeout_s:
                 self._lost_from = self.state
-                self._set_state(FlightState.LINK_LOST, f"no valid telemetry for {self.link_cfg.timeout_s:g} s: not commanding")
+                self._set_state(
+                    FlightState.LINK_LOST, f"no valid telemetry for {self.link_cfg.timeout_s:g} s: not commanding"
+                )
         if self.state is FlightState.LANDING and self._land_tx is not None:
             self._landing_tx(now)
         if self._disarm_tx is not None and not self._disarm_tx.pending:
@@ -805,8 +891,12 @@ class Supervisor:
         if tx.status is TxStatus.FAILED:
             if self._land_retry_at is None:
                 self.outcome.land_request_failures += 1
-                self._event("land", f"LAND NOT CONFIRMED ({self.outcome.land_request_failures}): {tx.error}; re-trying",
-                            "CRITICAL", logging.CRITICAL)
+                self._event(
+                    "land",
+                    f"LAND NOT CONFIRMED ({self.outcome.land_request_failures}): {tx.error}; re-trying",
+                    "CRITICAL",
+                    logging.CRITICAL,
+                )
                 self._land_retry_at = now + self.link_cfg.land_retry_s
             elif now >= self._land_retry_at:
                 self._land_retry_at = None

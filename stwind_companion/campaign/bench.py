@@ -23,7 +23,9 @@ RUNS_PER_WORKER = 3
 def bench_campaign(single_run_real_time_factor: float, workers: int | None = None) -> dict:
     workers = workers or os.cpu_count() or 1
     data = {
-        "name": "bench", "scenarios": ["paper-circle"], "controllers": ["sta-observer"],
+        "name": "bench",
+        "scenarios": ["paper-circle"],
+        "controllers": ["sta-observer"],
         "grid": {"duration_s": RUN_S, "wind_direction_deg": {"from": 0, "to": 300, "steps": RUNS_PER_WORKER * workers}},
     }
     campaign = load_campaign("<bench>", data=data)
@@ -32,8 +34,11 @@ def bench_campaign(single_run_real_time_factor: float, workers: int | None = Non
     s = summary["this_session"]
     per_core = s["sim_s"] / s["compute_wall_s"] / summary["workers"]
     return {
-        "runs": s["runs"], "workers": summary["workers"], "sim_seconds": s["sim_s"],
-        "wall_seconds": summary["wall_s"], "compute_wall_seconds": s["compute_wall_s"],
+        "runs": s["runs"],
+        "workers": summary["workers"],
+        "sim_seconds": s["sim_s"],
+        "wall_seconds": summary["wall_s"],
+        "compute_wall_seconds": s["compute_wall_s"],
         "sim_s_per_wall_s_per_core": per_core,
         "sim_s_per_wall_s_per_core_with_startup": s["sim_s_per_wall_s_per_core"],
         "busy_fraction": s["busy_fraction"],

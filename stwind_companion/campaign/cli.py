@@ -1,9 +1,9 @@
 """``stwind-companion campaign`` and ``stwind-companion tune`` (docs/architecture.md#campaigns).
 
-    campaign CAMPAIGN.yaml [--out DIR] [--scheduler ADDR] [--workers N] [--resume] [--serial]
-    campaign report DIR [--worst N]
-    campaign replay DIR KEY [--plot FILE.png]
-    tune --vehicle PRESET|FILE [--config FILE] [--campaign FILE] [--trials N] [--start FILE] [--out DIR] ...
+campaign CAMPAIGN.yaml [--out DIR] [--scheduler ADDR] [--workers N] [--resume] [--serial]
+campaign report DIR [--worst N]
+campaign replay DIR KEY [--plot FILE.png]
+tune --vehicle PRESET|FILE [--config FILE] [--campaign FILE] [--trials N] [--start FILE] [--out DIR] ...
 """
 
 from __future__ import annotations
@@ -25,14 +25,22 @@ def _command_error(msg: str):
 
 
 def _cluster_args(p) -> None:
-    p.add_argument("--scheduler", default=None, metavar="tcp://HOST:8786", help="a running Dask scheduler (default: a LocalCluster)")
+    p.add_argument(
+        "--scheduler",
+        default=None,
+        metavar="tcp://HOST:8786",
+        help="a running Dask scheduler (default: a LocalCluster)",
+    )
     p.add_argument("--workers", type=int, default=None, help="LocalCluster worker processes (default: one per core)")
     p.add_argument("--serial", action="store_true", help="run in this process, no Dask")
 
 
 def register(sub) -> None:
-    p = sub.add_parser("campaign", help="Monte-Carlo runs of the simulator on Dask; 'campaign report DIR' draws them",
-                       description="campaign CAMPAIGN.yaml [options] | campaign report DIR | campaign replay DIR KEY")
+    p = sub.add_parser(
+        "campaign",
+        help="Monte-Carlo runs of the simulator on Dask; 'campaign report DIR' draws them",
+        description="campaign CAMPAIGN.yaml [options] | campaign report DIR | campaign replay DIR KEY",
+    )
     p.add_argument("target", nargs="+", metavar="CAMPAIGN.yaml | report DIR | replay DIR KEY")
     p.add_argument("--out", default=None, metavar="DIR", help="results folder (default: campaign-NAME)")
     p.add_argument("--resume", action="store_true", help="skip the runs already in --out")
@@ -42,14 +50,32 @@ def register(sub) -> None:
     p.set_defaults(func=campaign_main)
 
     t = sub.add_parser("tune", help="Optuna search of the sta-observer gains on a small campaign, on Dask")
-    t.add_argument("--vehicle", required=True, metavar="PRESET|FILE",
-                   help="the simulated vehicle: a preset of config/vehicles/ or a file (as sim --vehicle)")
+    t.add_argument(
+        "--vehicle",
+        required=True,
+        metavar="PRESET|FILE",
+        help="the simulated vehicle: a preset of config/vehicles/ or a file (as sim --vehicle)",
+    )
     t.add_argument("--config", default=None, metavar="FILE", help="the companion's config for it (its vehicle profile)")
-    t.add_argument("--campaign", default=None, metavar="FILE", help=f"the scoring campaign (default config/campaigns/{DEFAULT_TUNE_CAMPAIGN})")
+    t.add_argument(
+        "--campaign",
+        default=None,
+        metavar="FILE",
+        help=f"the scoring campaign (default config/campaigns/{DEFAULT_TUNE_CAMPAIGN})",
+    )
     t.add_argument("--trials", type=int, default=40)
-    t.add_argument("--start", default=None, metavar="GAINS.yaml", help="gains the study starts from and is scored against (default: the vehicle's)")
-    t.add_argument("--metric", default="rmse_steady", choices=("rmse_steady", "rmse_xy", "max_err"),
-                   help="the tracking figure whose 95th percentile is the objective")
+    t.add_argument(
+        "--start",
+        default=None,
+        metavar="GAINS.yaml",
+        help="gains the study starts from and is scored against (default: the vehicle's)",
+    )
+    t.add_argument(
+        "--metric",
+        default="rmse_steady",
+        choices=("rmse_steady", "rmse_xy", "max_err"),
+        help="the tracking figure whose 95th percentile is the objective",
+    )
     t.add_argument("--seed", type=int, default=1, help="sampler seed")
     t.add_argument("--out", default="tune-out", metavar="DIR")
     _cluster_args(t)
@@ -80,11 +106,15 @@ def campaign_main(args) -> int:
 
     campaign = load_campaign(target[0])
     out = Path(args.out or f"campaign-{campaign.name}")
-    summary = run_campaign(campaign, out, scheduler=args.scheduler, workers=args.workers, resume=args.resume, serial=args.serial)
+    summary = run_campaign(
+        campaign, out, scheduler=args.scheduler, workers=args.workers, resume=args.resume, serial=args.serial
+    )
     s = summary["this_session"]
-    print(f"campaign {campaign.name}: {summary['runs']} runs in {out} ({summary['failed']} failed), "
-          f"{s['runs']} this time in {summary['wall_s']:.1f} s on {summary['workers']} worker(s): "
-          f"{(s['sim_s_per_wall_s_per_core'] or 0):.1f} simulated s per wall s per core")
+    print(
+        f"campaign {campaign.name}: {summary['runs']} runs in {out} ({summary['failed']} failed), "
+        f"{s['runs']} this time in {summary['wall_s']:.1f} s on {summary['workers']} worker(s): "
+        f"{(s['sim_s_per_wall_s_per_core'] or 0):.1f} simulated s per wall s per core"
+    )
     print("outcomes: " + ", ".join(f"{k} {v}" for k, v in summary["outcomes"].items()))
     print(f"report: stwind-companion campaign report {out}")
     return 0
@@ -95,8 +125,23 @@ def tune_main(args) -> int:
     from stwind_companion.config import config_dir
 
     campaign = args.campaign or str(config_dir() / "campaigns" / DEFAULT_TUNE_CAMPAIGN)
-    result = tune(args.vehicle, campaign, Path(args.out), config=args.config, trials=args.trials, start=args.start, metric=args.metric,
-                  seed=args.seed, scheduler=args.scheduler, workers=args.workers, serial=args.serial)
-    json.dump({k: result[k] for k in ("best_score", "start_score", "defaults_score", "gains_file", "plot")}, sys.stdout, indent=2)
+    result = tune(
+        args.vehicle,
+        campaign,
+        Path(args.out),
+        config=args.config,
+        trials=args.trials,
+        start=args.start,
+        metric=args.metric,
+        seed=args.seed,
+        scheduler=args.scheduler,
+        workers=args.workers,
+        serial=args.serial,
+    )
+    json.dump(
+        {k: result[k] for k in ("best_score", "start_score", "defaults_score", "gains_file", "plot")},
+        sys.stdout,
+        indent=2,
+    )
     print()
     return 0

@@ -67,8 +67,17 @@ def dask_client(scheduler: str | None, workers: int | None):
             yield client
         return
     n = workers or os.cpu_count() or 1
-    with LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
-                      dashboard_address="127.0.0.1:0", worker_dashboard_address=None) as cluster, Client(cluster) as client:
+    with (
+        LocalCluster(
+            n_workers=n,
+            threads_per_worker=1,
+            processes=True,
+            host="127.0.0.1",
+            dashboard_address="127.0.0.1:0",
+            worker_dashboard_address=None,
+        ) as cluster,
+        Client(cluster) as client,
+    ):
         yield client
 
 
@@ -92,8 +101,15 @@ class Progress:
             self._last = now
             elapsed = now - self.t0
             left = elapsed / self.done * (self.total - self.done) if self.done else math.nan
-            log.info("campaign %s: %d/%d runs done, %d failed, %.0f s elapsed, %s left",
-                     self.name, self.done, self.total, self.failed, elapsed, _duration(left))
+            log.info(
+                "campaign %s: %d/%d runs done, %d failed, %.0f s elapsed, %s left",
+                self.name,
+                self.done,
+                self.total,
+                self.failed,
+                elapsed,
+                _duration(left),
+            )
 
 
 def _duration(seconds: float) -> str:
@@ -102,8 +118,14 @@ def _duration(seconds: float) -> str:
     return f"{seconds:.0f} s" if seconds < 120 else f"{seconds / 60:.1f} min"
 
 
-def run_campaign(campaign: Campaign, out: str | Path, scheduler: str | None = None, workers: int | None = None,
-                 resume: bool = False, serial: bool = False) -> dict:
+def run_campaign(
+    campaign: Campaign,
+    out: str | Path,
+    scheduler: str | None = None,
+    workers: int | None = None,
+    resume: bool = False,
+    serial: bool = False,
+) -> dict:
     """Run (the rest of) a campaign into ``out``; returns the summary also written to ``out/summary.json``."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -112,10 +134,20 @@ def run_campaign(campaign: Campaign, out: str | Path, scheduler: str | None = No
         from stwind_companion.cli import CommandError
 
         raise CommandError(f"{out} already holds {len(existing)} runs: --resume to go on, or another --out")
-    (out / "campaign.json").write_text(json.dumps(
-        {"name": campaign.name, "path": campaign.path, "overrides": campaign.overrides}, indent=2, sort_keys=True) + "\n")
+    (out / "campaign.json").write_text(
+        json.dumps(
+            {"name": campaign.name, "path": campaign.path, "overrides": campaign.overrides}, indent=2, sort_keys=True
+        )
+        + "\n"
+    )
     todo = [r for r in campaign.runs if r["key"] not in existing]
-    log.info("campaign %s: %d runs, %d already done, %d to run", campaign.name, len(campaign.runs), len(campaign.runs) - len(todo), len(todo))
+    log.info(
+        "campaign %s: %d runs, %d already done, %d to run",
+        campaign.name,
+        len(campaign.runs),
+        len(campaign.runs) - len(todo),
+        len(todo),
+    )
     t0 = time.perf_counter()
     interrupted = False
     workers_used = 1
@@ -136,8 +168,13 @@ def run_campaign(campaign: Campaign, out: str | Path, scheduler: str | None = No
     wall = time.perf_counter() - t0
     summary = summarize(out, campaign.name)
     summary.update(
-        campaign_file=campaign.path, planned=len(campaign.runs), skipped_existing=len(campaign.runs) - len(todo),
-        wall_s=wall, workers=workers_used, serial=serial, interrupted=interrupted,
+        campaign_file=campaign.path,
+        planned=len(campaign.runs),
+        skipped_existing=len(campaign.runs) - len(todo),
+        wall_s=wall,
+        workers=workers_used,
+        serial=serial,
+        interrupted=interrupted,
     )
     new = [r for r in table.read_table(out).to_pylist() if r["key"] in {t["key"] for t in todo}]
     sim_s = sum(r["sim_s"] or 0.0 for r in new)
@@ -172,7 +209,9 @@ def _run_on_dask(client, campaign: Campaign, out: Path, todo: list[dict], worker
 
     t0 = time.perf_counter()
     parts = batches(todo, workers)
-    log.info("campaign %s: %d batches on %d Dask workers (%s)", campaign.name, len(parts), workers, client.scheduler.address)
+    log.info(
+        "campaign %s: %d batches on %d Dask workers (%s)", campaign.name, len(parts), workers, client.scheduler.address
+    )
     futures = {client.submit(run_batch, batch, campaign.overrides, pure=False): batch for batch in parts}
     progress = Progress(campaign.name, len(todo))
     try:
@@ -181,7 +220,9 @@ def _run_on_dask(client, campaign: Campaign, out: Path, todo: list[dict], worker
                 rows = future.result()
             except Exception as exc:  # the task itself failed (a worker died): its runs are recorded as failed
                 log.warning("batch of %d runs failed: %s", len(futures[future]), exc)
-                rows = [dict(r, outcome="error", error=f"task failed: {type(exc).__name__}: {exc}") for r in futures[future]]
+                rows = [
+                    dict(r, outcome="error", error=f"task failed: {type(exc).__name__}: {exc}") for r in futures[future]
+                ]
             _store(out, campaign, rows, progress)
     except KeyboardInterrupt:
         client.cancel(list(futures))
@@ -204,7 +245,11 @@ def summarize(out: Path, name: str) -> dict:
             "runs": len(rs),
             "outcomes": {o: sum(1 for r in rs if r["outcome"] == o) for o in OUTCOMES},
             "false_alarms": sum(1 for r in rs if r["false_alarm"]),
-            **{f"{m}_p{q}": _pct([r[m] for r in rs], q) for m in ("rmse_steady", "mse_x", "mse_y", "detection_delay_s") for q in (50, 95)},
+            **{
+                f"{m}_p{q}": _pct([r[m] for r in rs], q)
+                for m in ("rmse_steady", "mse_x", "mse_y", "detection_delay_s")
+                for q in (50, 95)
+            },
         }
     return {
         "name": name,

@@ -25,7 +25,13 @@ from stwind_companion.campaign.simrun import OUTCOMES, fly
 from stwind_companion.campaign.spec import DIMENSIONS
 from stwind_companion.figures import pyplot, save
 
-OUTCOME_COLORS = {"tracking": "tab:green", "alarm": "tab:orange", "alarm-landed": "tab:blue", "lost": "tab:red", "error": "black"}
+OUTCOME_COLORS = {
+    "tracking": "tab:green",
+    "alarm": "tab:orange",
+    "alarm-landed": "tab:blue",
+    "lost": "tab:red",
+    "error": "black",
+}
 WIND_BINS = 10
 """Sampled (continuous) wind forces are grouped into this many bins for the bands."""
 
@@ -59,7 +65,15 @@ def plot_errors(rows: list[dict], path: Path) -> Path:
             plotted = False
             for controller in sorted({r["controller"] for r in rs}):
                 cr = [r for r in rs if r["controller"] == controller]
-                vals = np.array([(r["mse_x"] + r["mse_y"]) if metric == "mse_xy" else (r[metric] if r[metric] is not None else np.nan) for r in cr], float)
+                vals = np.array(
+                    [
+                        (r["mse_x"] + r["mse_y"])
+                        if metric == "mse_xy"
+                        else (r[metric] if r[metric] is not None else np.nan)
+                        for r in cr
+                    ],
+                    float,
+                )
                 group, centres = _wind_groups(np.array([r["wind_n"] for r in cr], float))
                 stats = []
                 for c in centres:
@@ -67,7 +81,7 @@ def plot_errors(rows: list[dict], path: Path) -> Path:
                     stats.append(np.percentile(v, [5, 25, 50, 75, 95]) if v.size else [np.nan] * 5)
                 s = np.array(stats)
                 plotted = plotted or bool(np.any(s[:, 2] > 0))
-                line, = ax.plot(centres, s[:, 2], marker="o", ms=3, label=controller)
+                (line,) = ax.plot(centres, s[:, 2], marker="o", ms=3, label=controller)
                 ax.fill_between(centres, s[:, 1], s[:, 3], color=line.get_color(), alpha=0.25, lw=0)
                 ax.fill_between(centres, s[:, 0], s[:, 4], color=line.get_color(), alpha=0.1, lw=0)
             if plotted:
@@ -101,7 +115,13 @@ def plot_outcomes(rows: list[dict], path: Path) -> Path:
         for outcome in OUTCOMES:
             cells = [c for c, o in worst.items() if o == outcome]
             if cells:
-                ax.scatter(np.radians([c[1] for c in cells]), [c[0] for c in cells], s=22, c=OUTCOME_COLORS[outcome], label=f"{outcome} ({len(cells)})")
+                ax.scatter(
+                    np.radians([c[1] for c in cells]),
+                    [c[0] for c in cells],
+                    s=22,
+                    c=OUTCOME_COLORS[outcome],
+                    label=f"{outcome} ({len(cells)})",
+                )
         ax.set_title(f"{controller}\nwind force (N) x direction it points to", fontsize=9)
         ax.legend(fontsize=7, loc="lower left", bbox_to_anchor=(-0.15, -0.22))
     fig.tight_layout()
@@ -118,8 +138,7 @@ def alarm_counts(rows: list[dict]) -> dict:
         out[controller] = {
             "delays_s": [r["detection_delay_s"] for r in rs if r["detection_delay_s"] is not None],
             "false_alarms": sum(1 for r in rs if r["false_alarm"]),
-            "missed": sum(1 for r in rs if r["missed_alarm"])
-            if controller.endswith("observer") else None,
+            "missed": sum(1 for r in rs if r["missed_alarm"]) if controller.endswith("observer") else None,
             "runs": len(rs),
         }
     return out
@@ -137,7 +156,12 @@ def plot_alarms(counts: dict, path: Path) -> Path:
     ax_d.set_title("alarm delay")
     x = np.arange(len(names))
     ax_c.bar(x - 0.2, [counts[c]["false_alarms"] for c in names], 0.4, label="false alarms")
-    ax_c.bar(x + 0.2, [counts[c]["missed"] or 0 for c in names], 0.4, label="missed (true force above the level past the hold, no alarm)")
+    ax_c.bar(
+        x + 0.2,
+        [counts[c]["missed"] or 0 for c in names],
+        0.4,
+        label="missed (true force above the level past the hold, no alarm)",
+    )
     ax_c.set_xticks(x, names, rotation=20)
     ax_c.set_ylabel("runs")
     ax_c.legend(fontsize=8)
@@ -169,13 +193,33 @@ def sim_command(r: dict, config_files: tuple[Path, Path]) -> str | None:
             continue
         if r[name] != value:
             return None
-    own = (r["wind_model"] == ("air" if base.kind == "air" else "force") and r["ramp_rate_n_s"] is None
-           and r["turbulence"] == (1.0 if base.turbulence else 0.0) and r["land_on_alarm"] == scenario.land_on_alarm)
+    own = (
+        r["wind_model"] == ("air" if base.kind == "air" else "force")
+        and r["ramp_rate_n_s"] is None
+        and r["turbulence"] == (1.0 if base.turbulence else 0.0)
+        and r["land_on_alarm"] == scenario.land_on_alarm
+    )
     if not own:
         return None
-    args = ["stwind-companion", "sim", "--scenario", r["scenario"], "--wind", repr(r["wind_n"]), "--controllers", r["controller"],
-            "--noise" if r["noise"] else "--no-noise", "--seed", str(r["seed"]), "--duration", repr(r["duration_s"]),
-            "--config", str(config_files[0]), "--vehicle", str(config_files[1])]
+    args = [
+        "stwind-companion",
+        "sim",
+        "--scenario",
+        r["scenario"],
+        "--wind",
+        repr(r["wind_n"]),
+        "--controllers",
+        r["controller"],
+        "--noise" if r["noise"] else "--no-noise",
+        "--seed",
+        str(r["seed"]),
+        "--duration",
+        repr(r["duration_s"]),
+        "--config",
+        str(config_files[0]),
+        "--vehicle",
+        str(config_files[1]),
+    ]
     return shlex.join(args)
 
 
@@ -183,7 +227,9 @@ def write_configs(out: Path, overrides: dict) -> tuple[Path, Path]:
     """The campaign's two configs as files ``sim`` takes: ``--config`` and ``--vehicle``."""
     files = (out / "config.yaml", out / "vehicle.yaml")
     for path, key, what in zip(files, ("config", "sitl"), ("companion's config", "simulated vehicle")):
-        path.write_text(f"# The campaign's {what}, for `stwind-companion sim`.\n" + yaml.safe_dump(overrides[key], sort_keys=True))
+        path.write_text(
+            f"# The campaign's {what}, for `stwind-companion sim`.\n" + yaml.safe_dump(overrides[key], sort_keys=True)
+        )
     return files
 
 
@@ -195,24 +241,39 @@ def write_report(out: Path, worst: int = 10) -> dict:
     figures = [plot_errors(rows, out / "errors.png"), plot_outcomes(rows, out / "outcomes.png")]
     counts = alarm_counts(rows)
     figures.append(plot_alarms(counts, out / "alarms.png"))
-    lines = [f"# Campaign {meta['name']}: {len(rows)} runs", "", "| controller | runs | " + " | ".join(OUTCOMES)
-             + " | steady RMSE p50 / p95 (m) | false alarms | missed alarms | alarm delay median (s) |",
-             "|---" * (len(OUTCOMES) + 6) + "|"]
+    lines = [
+        f"# Campaign {meta['name']}: {len(rows)} runs",
+        "",
+        "| controller | runs | "
+        + " | ".join(OUTCOMES)
+        + " | steady RMSE p50 / p95 (m) | false alarms | missed alarms | alarm delay median (s) |",
+        "|---" * (len(OUTCOMES) + 6) + "|",
+    ]
     for c, k in counts.items():
         rs = [r for r in rows if r["controller"] == c]
         steady = np.array([r["rmse_steady"] for r in rs if r["rmse_steady"] is not None], float)
         p = f"{np.percentile(steady, 50):.4f} / {np.percentile(steady, 95):.4f}" if steady.size else "-"
         delay = f"{np.median(k['delays_s']):.2f}" if k["delays_s"] else "-"
-        lines.append(f"| {c} | {len(rs)} | " + " | ".join(str(sum(1 for r in rs if r["outcome"] == o)) for o in OUTCOMES)
-                     + f" | {p} | {k['false_alarms']} | {'-' if k['missed'] is None else k['missed']} | {delay} |")
+        lines.append(
+            f"| {c} | {len(rs)} | "
+            + " | ".join(str(sum(1 for r in rs if r["outcome"] == o)) for o in OUTCOMES)
+            + f" | {p} | {k['false_alarms']} | {'-' if k['missed'] is None else k['missed']} | {delay} |"
+        )
     lines += ["", f"## Worst {worst} runs", ""]
     ranked = sorted(rows, key=_badness, reverse=True)[:worst]
     for i, r in enumerate(ranked, 1):
-        varied = ", ".join(f"{n} {r[n]}" for n in DIMENSIONS if r[n] != DIMENSIONS[n].default and DIMENSIONS[n].default is not None)
-        lines.append(f"{i}. `{r['key']}` {r['scenario']} / {r['controller']}, wind {r['wind_n']:.2f} N, {r['outcome']}: "
-                     f"steady RMSE {_m(r['rmse_steady'])}, max error {_m(r['max_err'])}" + (f"; {varied}" if varied else "")
-                     + (f"; error: {r['error'].splitlines()[0]}" if r["error"] else ""))
-        lines.append(f"   - `{shlex.join(['stwind-companion', 'campaign', 'replay', str(out), r['key'], '--plot', f'worst-{i}.png'])}`")
+        varied = ", ".join(
+            f"{n} {r[n]}" for n in DIMENSIONS if r[n] != DIMENSIONS[n].default and DIMENSIONS[n].default is not None
+        )
+        lines.append(
+            f"{i}. `{r['key']}` {r['scenario']} / {r['controller']}, wind {r['wind_n']:.2f} N, {r['outcome']}: "
+            f"steady RMSE {_m(r['rmse_steady'])}, max error {_m(r['max_err'])}"
+            + (f"; {varied}" if varied else "")
+            + (f"; error: {r['error'].splitlines()[0]}" if r["error"] else "")
+        )
+        lines.append(
+            f"   - `{shlex.join(['stwind-companion', 'campaign', 'replay', str(out), r['key'], '--plot', f'worst-{i}.png'])}`"
+        )
         command = sim_command(r, config_files)
         if command:
             lines.append(f"   - `{command}`")
@@ -235,10 +296,14 @@ def replay(out: Path, key: str, plot: str | None = None) -> dict:
     meta = json.loads((out / "campaign.json").read_text())
     params = {k: rows[0][k] for k in ("key", "scenario", "controller", "config_id", *DIMENSIONS)}
     run, _ = fly(params, meta["overrides"])
-    metrics = compute_metrics(run, run.alarm_levels_n[1], has_observer=params["controller"].endswith("observer")).to_dict()
+    metrics = compute_metrics(
+        run, run.alarm_levels_n[1], has_observer=params["controller"].endswith("observer")
+    ).to_dict()
     result = {"params": params, "metrics": metrics}
     if plot:
         from stwind_companion.simulation.plotting import plot_runs
 
-        result["plot"] = str(plot_runs([run], plot, f"{params['scenario']} / {params['controller']}, run {key}", run.alarm_levels_n))
+        result["plot"] = str(
+            plot_runs([run], plot, f"{params['scenario']} / {params['controller']}, run {key}", run.alarm_levels_n)
+        )
     return result

@@ -39,8 +39,19 @@ SATURATION_MARGIN = 0.01
 """A command within 1 % of a limit (tilt, thrust min or max) counts as saturated."""
 
 METRIC_FIELDS = tuple(f.name for f in dataclasses.fields(RunMetrics))
-EXTRA_FIELDS = ("outcome", "lost", "false_alarm", "missed_alarm", "alarm_level_n", "peak_force_true_n", "thrust_chatter",
-                "saturation_fraction", "sim_s", "wall_s", "error")
+EXTRA_FIELDS = (
+    "outcome",
+    "lost",
+    "false_alarm",
+    "missed_alarm",
+    "alarm_level_n",
+    "peak_force_true_n",
+    "thrust_chatter",
+    "saturation_fraction",
+    "sim_s",
+    "wall_s",
+    "error",
+)
 OUTCOMES = ("tracking", "alarm", "alarm-landed", "lost", "error")
 """tracking: no alarm, control kept; alarm: the alarm fired, control kept (the scenario
 does not land); alarm-landed: the alarm fired and the vehicle landed; lost; error: the run raised."""
@@ -70,12 +81,18 @@ def run_configs(overrides: dict, params: dict):
             value = getattr(noise, f.name)
             if f.name.endswith("_delay_s") or f.name in _NOISE_TIMES:
                 continue
-            changes[f.name] = tuple(v * params["noise_scale"] for v in value) if isinstance(value, tuple) else value * params["noise_scale"]
+            changes[f.name] = (
+                tuple(v * params["noise_scale"] for v in value)
+                if isinstance(value, tuple)
+                else value * params["noise_scale"]
+            )
         noise = dataclasses.replace(noise, **changes)
     if params["latency_s"]:
         lat = params["latency_s"]
         noise = dataclasses.replace(
-            noise, position_delay_s=noise.position_delay_s + lat, velocity_delay_s=noise.velocity_delay_s + lat,
+            noise,
+            position_delay_s=noise.position_delay_s + lat,
+            velocity_delay_s=noise.velocity_delay_s + lat,
             attitude_delay_s=noise.attitude_delay_s + lat,
         )
     if noise is not plant.sim.noise:
@@ -91,9 +108,14 @@ def run_scenario_for(params: dict):
     spec = dataclasses.replace(
         # 90 deg is the scenarios' own direction: None keeps its exact unit vector (cos 90 deg
         # is 6e-17, not 0), so such a run is bit for bit the one `sim` flies
-        base, kind=kind, direction_deg=None if params["wind_direction_deg"] == 90.0 else params["wind_direction_deg"],
-        turbulence=kind == "air" and params["turbulence"] > 0.0, turbulence_scale=params["turbulence"] or 1.0,
-        gust_n=params["gust_n"], gust_shape=params["gust_shape"], gust_start_s=params["gust_start_s"],
+        base,
+        kind=kind,
+        direction_deg=None if params["wind_direction_deg"] == 90.0 else params["wind_direction_deg"],
+        turbulence=kind == "air" and params["turbulence"] > 0.0,
+        turbulence_scale=params["turbulence"] or 1.0,
+        gust_n=params["gust_n"],
+        gust_shape=params["gust_shape"],
+        gust_start_s=params["gust_start_s"],
         gust_duration_s=params["gust_duration_s"],
     )
     if kind == "force_ramp" and params["ramp_rate_n_s"] is not None:
@@ -105,8 +127,14 @@ def fly(params: dict, overrides: dict):
     """Fly one run: (RunLog, controller config)."""
     config, plant = run_configs(overrides, params)
     run = run_scenario(
-        config, run_scenario_for(params), params["controller"], wind_n=params["wind_n"], noise=params["noise"],
-        seed=params["seed"], duration_s=params["duration_s"], plant_config=plant,
+        config,
+        run_scenario_for(params),
+        params["controller"],
+        wind_n=params["wind_n"],
+        noise=params["noise"],
+        seed=params["seed"],
+        duration_s=params["duration_s"],
+        plant_config=plant,
         throttle_scale=1.0 + params["hover_throttle_error"],
     )
     return run, config
@@ -118,8 +146,12 @@ def _outcome(run, metrics: RunMetrics, config) -> dict:
     grounded = run.position_ned[track, 2] >= -0.01
     finite = bool(np.all(np.isfinite(run.position_ned)))
     tail = track & (run.time_s >= run.time_s[track][-1] - LOST_WINDOW_S) if track.any() else track
-    lost = (not finite) or bool(np.any(grounded)) or bool(np.any(err[track] >= LOST_MAX_ERROR_M)) \
+    lost = (
+        (not finite)
+        or bool(np.any(grounded))
+        or bool(np.any(err[track] >= LOST_MAX_ERROR_M))
         or (bool(tail.any()) and float(np.mean(err[tail])) >= LOST_ERROR_M)
+    )
     if lost:
         outcome = "lost"
     elif metrics.alarm_time_s is not None:

@@ -46,7 +46,7 @@ class Dimension:
     ``default=None``: the scenario's own value (its wind, noise, duration).
     """
 
-    kind: str                      # float | int | bool | choice
+    kind: str  # float | int | bool | choice
     default: Any
     lo: float | None = None
     hi: float | None = None
@@ -56,19 +56,29 @@ class Dimension:
 
 DIMENSIONS: dict[str, Dimension] = {
     "wind_n": Dimension("float", None, 0.0, 50.0, help="N, mean wind force (air: the drag force at rest)"),
-    "wind_direction_deg": Dimension("float", 90.0, -360.0, 720.0, help="deg clockwise from north the force points to (90: +y, the scenarios')"),
+    "wind_direction_deg": Dimension(
+        "float", 90.0, -360.0, 720.0, help="deg clockwise from north the force points to (90: +y, the scenarios')"
+    ),
     "wind_model": Dimension("choice", None, choices=("force", "air"), help="force profile or air velocity with drag"),
-    "turbulence": Dimension("float", None, 0.0, 10.0, help="Dryden W20 as a multiple of the mean wind speed; 0 off (air)"),
-    "ramp_rate_n_s": Dimension("float", None, 1e-3, 1e3, help="N/s the wind force ramps in at (force; null: the scenario's ramp)"),
+    "turbulence": Dimension(
+        "float", None, 0.0, 10.0, help="Dryden W20 as a multiple of the mean wind speed; 0 off (air)"
+    ),
+    "ramp_rate_n_s": Dimension(
+        "float", None, 1e-3, 1e3, help="N/s the wind force ramps in at (force; null: the scenario's ramp)"
+    ),
     "gust_n": Dimension("float", 0.0, 0.0, 50.0, help="N, gust peak on top of the wind (force)"),
     "gust_shape": Dimension("choice", "one-minus-cosine", choices=("one-minus-cosine", "step")),
     "gust_start_s": Dimension("float", 10.0, 0.0, 3600.0, help="s"),
     "gust_duration_s": Dimension("float", 2.0, 1e-3, 600.0, help="s"),
     "mass_error": Dimension("float", 0.0, -0.5, 1.0, help="true mass / configured mass - 1"),
-    "hover_throttle_error": Dimension("float", 0.0, -0.5, 0.5, help="assumed / true hover throttle - 1 (thrust delivered x (1 + e))"),
+    "hover_throttle_error": Dimension(
+        "float", 0.0, -0.5, 0.5, help="assumed / true hover throttle - 1 (thrust delivered x (1 + e))"
+    ),
     "noise": Dimension("bool", None, help="EKF-like estimate error on (default the scenario's)"),
     "noise_scale": Dimension("float", 1.0, 0.0, 20.0, help="x every sim.noise error (needs noise)"),
-    "latency_s": Dimension("float", 0.0, 0.0, 1.0, help="s added to the estimate's delays (needs noise; noise_scale 0: delay only)"),
+    "latency_s": Dimension(
+        "float", 0.0, 0.0, 1.0, help="s added to the estimate's delays (needs noise; noise_scale 0: delay only)"
+    ),
     "seed": Dimension("int", None, 0, 2**31 - 1, help="noise and turbulence seed (default sim.seed)"),
     "duration_s": Dimension("float", None, 0.1, 3600.0, help="s, the scenario's duration"),
     "land_on_alarm": Dimension("bool", None, help="descend when the alarm fires (default the scenario's)"),
@@ -76,12 +86,23 @@ DIMENSIONS: dict[str, Dimension] = {
 
 REJECTED: dict[str, str] = {
     "drop_rate": "the in-process simulator has no telemetry link to drop samples from: its controller reads "
-                 "every estimate (dropped telemetry is flown over MAVLink, autopilot.faults.drop_out_fraction "
-                 "of the fake autopilot)",
+    "every estimate (dropped telemetry is flown over MAVLink, autopilot.faults.drop_out_fraction "
+    "of the fake autopilot)",
     "telemetry_drop_rate": "see drop_rate",
 }
 
-TOP_KEYS = ("name", "description", "scenarios", "controllers", "config", "overrides", "vehicle", "sitl_overrides", "grid", "sample")
+TOP_KEYS = (
+    "name",
+    "description",
+    "scenarios",
+    "controllers",
+    "config",
+    "overrides",
+    "vehicle",
+    "sitl_overrides",
+    "grid",
+    "sample",
+)
 SAMPLE_KEYS = ("method", "count", "seed", "dimensions")
 
 
@@ -93,7 +114,7 @@ class Campaign:
     path: str
     scenarios: tuple[str, ...]
     controllers: tuple[str, ...]
-    overrides: dict                      # {"config": companion's, "sitl": simulator's}: the runs' two configs as data
+    overrides: dict  # {"config": companion's, "sitl": simulator's}: the runs' two configs as data
     runs: tuple[dict, ...] = field(repr=False)
     description: str = ""
 
@@ -147,7 +168,11 @@ def _grid_values(path: str, key: str, name: str, spec: Any) -> list:
     if isinstance(spec, dict):
         unknown = set(spec) - {"from", "to", "steps"}
         if unknown or not {"from", "to", "steps"} <= set(spec):
-            _fail(path, key, "a range is {from: A, to: B, steps: N}" + (f"; unknown key {min(unknown)}" if unknown else ""))
+            _fail(
+                path,
+                key,
+                "a range is {from: A, to: B, steps: N}" + (f"; unknown key {min(unknown)}" if unknown else ""),
+            )
         lo, hi, steps = spec["from"], spec["to"], spec["steps"]
         if isinstance(steps, bool) or not isinstance(steps, int) or steps < 1:
             _fail(path, f"{key}.steps", f"must be an integer >= 1, got {steps!r}")
@@ -341,8 +366,13 @@ def load_campaign(path: str | Path, data: dict | None = None) -> Campaign:
                 params.update(scenario=scenario, controller=controller, config_id=config_id)
                 runs.append({"key": run_key(params), **params})
     return Campaign(
-        name=str(data.get("name") or path.stem), path=p, scenarios=scenarios, controllers=controllers,
-        overrides=overrides, runs=tuple(runs), description=str(data.get("description") or ""),
+        name=str(data.get("name") or path.stem),
+        path=p,
+        scenarios=scenarios,
+        controllers=controllers,
+        overrides=overrides,
+        runs=tuple(runs),
+        description=str(data.get("description") or ""),
     )
 
 
@@ -376,5 +406,9 @@ def resolve(scenario, given: dict, path: str, default_seed: int) -> dict:
         _fail(path, "turbulence", "Dryden turbulence is an air velocity: it needs wind_model air")
     if not out["noise"] and (out["noise_scale"] != 1.0 or out["latency_s"] != 0.0):
         key = "latency_s" if out["latency_s"] else "noise_scale"
-        _fail(path, key, f"needs noise on (scenario {scenario.name} has it off): set noise: true, and noise_scale: 0 for a delay alone")
+        _fail(
+            path,
+            key,
+            f"needs noise on (scenario {scenario.name} has it off): set noise: true, and noise_scale: 0 for a delay alone",
+        )
     return out

@@ -33,12 +33,28 @@ def _metric_type(tp) -> pa.DataType:
 
 
 SCHEMA = pa.schema(
-    [("key", pa.string()), ("campaign", pa.string()), ("scenario", pa.string()), ("controller", pa.string()), ("config_id", pa.string())]
+    [
+        ("key", pa.string()),
+        ("campaign", pa.string()),
+        ("scenario", pa.string()),
+        ("controller", pa.string()),
+        ("config_id", pa.string()),
+    ]
     + [(name, _PY_TYPES[d.kind]) for name, d in DIMENSIONS.items()]
     + [(f.name, _metric_type(f.type)) for f in dataclasses.fields(RunMetrics)]
-    + [("outcome", pa.string()), ("lost", pa.bool_()), ("false_alarm", pa.bool_()), ("missed_alarm", pa.bool_()),
-       ("alarm_level_n", pa.float64()), ("peak_force_true_n", pa.float64()), ("thrust_chatter", pa.float64()),
-       ("saturation_fraction", pa.float64()), ("sim_s", pa.float64()), ("wall_s", pa.float64()), ("error", pa.string())]
+    + [
+        ("outcome", pa.string()),
+        ("lost", pa.bool_()),
+        ("false_alarm", pa.bool_()),
+        ("missed_alarm", pa.bool_()),
+        ("alarm_level_n", pa.float64()),
+        ("peak_force_true_n", pa.float64()),
+        ("thrust_chatter", pa.float64()),
+        ("saturation_fraction", pa.float64()),
+        ("sim_s", pa.float64()),
+        ("wall_s", pa.float64()),
+        ("error", pa.string()),
+    ]
 )
 assert set(EXTRA_FIELDS) <= set(SCHEMA.names)
 

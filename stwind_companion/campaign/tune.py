@@ -73,9 +73,14 @@ def params_from_config(config) -> dict:
     """A config's gains as search-space values (L from the observer's a2), clipped into the ranges."""
     c = config.controller
     raw = {
-        "horizontal.kp": c.horizontal.kp, "horizontal.k1": c.horizontal.k1, "horizontal.k2": c.horizontal.k2,
-        "horizontal.sat_eps_m_s": c.horizontal.sat_eps_m_s, "observer.L": c.observer.gains_x[2] / OBSERVER_LAMBDAS[2],
-        "altitude.lambda_z": c.altitude.lambda_z, "altitude.k1": c.altitude.k1, "altitude.k2": c.altitude.k2,
+        "horizontal.kp": c.horizontal.kp,
+        "horizontal.k1": c.horizontal.k1,
+        "horizontal.k2": c.horizontal.k2,
+        "horizontal.sat_eps_m_s": c.horizontal.sat_eps_m_s,
+        "observer.L": c.observer.gains_x[2] / OBSERVER_LAMBDAS[2],
+        "altitude.lambda_z": c.altitude.lambda_z,
+        "altitude.k1": c.altitude.k1,
+        "altitude.k2": c.altitude.k2,
         "altitude.sat_eps_m_s": c.altitude.sat_eps_m_s,
     }
     return {k: float(min(max(v, SEARCH_SPACE[k][0]), SEARCH_SPACE[k][1])) for k, v in raw.items()}
@@ -112,9 +117,19 @@ def _read_overrides(path: str | Path) -> dict:
     return data
 
 
-def tune(vehicle: str | Path, campaign_file: str | Path, out: Path, config: str | Path | None = None, trials: int = 40,
-         start: str | Path | None = None, metric: str = "rmse_steady", seed: int = 1, scheduler: str | None = None,
-         workers: int | None = None, serial: bool = False) -> dict:
+def tune(
+    vehicle: str | Path,
+    campaign_file: str | Path,
+    out: Path,
+    config: str | Path | None = None,
+    trials: int = 40,
+    start: str | Path | None = None,
+    metric: str = "rmse_steady",
+    seed: int = 1,
+    scheduler: str | None = None,
+    workers: int | None = None,
+    serial: bool = False,
+) -> dict:
     """Run the study; writes ``out/gains.yaml``, ``out/study.json`` and ``out/trials.png``.
 
     ``vehicle``: the simulated vehicle (a preset of ``config/vehicles/`` or a file, as
@@ -131,10 +146,17 @@ def tune(vehicle: str | Path, campaign_file: str | Path, out: Path, config: str 
     if not isinstance(raw, dict):
         raise CampaignError(f"{campaign_file}: top level must be a mapping")
     if raw.get("controllers") not in (None, ["sta-observer"], "sta-observer"):
-        raise CampaignError(f"{campaign_file}: controllers: tune searches the sta-observer's gains; give controllers: [sta-observer]")
+        raise CampaignError(
+            f"{campaign_file}: controllers: tune searches the sta-observer's gains; give controllers: [sta-observer]"
+        )
     companion = deep_merge(_read_overrides(config) if config else {}, raw.get("overrides") or {})
-    raw = {**raw, "controllers": ["sta-observer"], "config": None, "overrides": companion,
-           "vehicle": str(Path(vehicle).resolve()) if Path(vehicle).is_file() else str(vehicle)}
+    raw = {
+        **raw,
+        "controllers": ["sta-observer"],
+        "config": None,
+        "overrides": companion,
+        "vehicle": str(Path(vehicle).resolve()) if Path(vehicle).is_file() else str(vehicle),
+    }
     campaign = load_campaign(campaign_file, data=raw)
     runs = list(campaign.runs)
     base = campaign.overrides
@@ -162,7 +184,14 @@ def tune(vehicle: str | Path, campaign_file: str | Path, out: Path, config: str 
     def told(trial, result: dict) -> None:
         study.tell(trial, result["score"])
         records.append({"number": trial.number, "params": trial.params, **result})
-        log.info("tune: trial %d score %.4f (best %.4f), %d/%d", trial.number, result["score"], study.best_value, len(records), trials)
+        log.info(
+            "tune: trial %d score %.4f (best %.4f), %d/%d",
+            trial.number,
+            result["score"],
+            study.best_value,
+            len(records),
+            trials,
+        )
 
     t0 = time.perf_counter()
     if serial:
@@ -194,19 +223,32 @@ def tune(vehicle: str | Path, campaign_file: str | Path, out: Path, config: str 
     best = study.best_trial
     best_overrides = gains_overrides(best.params)
     gains_file = out / "gains.yaml"
-    header = (f"# Tuned by `stwind-companion tune --vehicle {vehicle}` on {campaign_file} ({len(runs)} runs per trial,\n"
-              f"# {trials} trials): score {best.value:.4f} against {references[0]['score']:.4f} for the start and\n"
-              f"# {references[1]['score']:.4f} for the config's own gains (p95 {metric} + penalties, m). The\n"
-              f"# companion's config{f' {config}' if config else ''} with these gains on top: `--config {gains_file.name}`.\n")
+    header = (
+        f"# Tuned by `stwind-companion tune --vehicle {vehicle}` on {campaign_file} ({len(runs)} runs per trial,\n"
+        f"# {trials} trials): score {best.value:.4f} against {references[0]['score']:.4f} for the start and\n"
+        f"# {references[1]['score']:.4f} for the config's own gains (p95 {metric} + penalties, m). The\n"
+        f"# companion's config{f' {config}' if config else ''} with these gains on top: `--config {gains_file.name}`.\n"
+    )
     gains_file.write_text(header + yaml.safe_dump(with_gains(best_overrides)["config"], sort_keys=False))
     load_config(gains_file)  # what is written must load
     summary = {
-        "vehicle": str(vehicle), "config": str(config) if config else None, "campaign": str(campaign_file), "runs_per_trial": len(runs), "metric": metric,
-        "best_score": best.value, "best_params": best.params, "best_gains": best_overrides["controller"],
-        "start_score": references[0]["score"], "start": references[0], "start_params": start_params,
-        "defaults_score": references[1]["score"], "defaults": references[1],
+        "vehicle": str(vehicle),
+        "config": str(config) if config else None,
+        "campaign": str(campaign_file),
+        "runs_per_trial": len(runs),
+        "metric": metric,
+        "best_score": best.value,
+        "best_params": best.params,
+        "best_gains": best_overrides["controller"],
+        "start_score": references[0]["score"],
+        "start": references[0],
+        "start_params": start_params,
+        "defaults_score": references[1]["score"],
+        "defaults": references[1],
         "defaults_params": params_from_config(defaults_config),
-        "trials": sorted(records, key=lambda r: r["number"]), "wall_s": wall, "workers": workers_used,
+        "trials": sorted(records, key=lambda r: r["number"]),
+        "wall_s": wall,
+        "workers": workers_used,
         "gains_file": str(gains_file),
     }
     summary["plot"] = str(plot_trials(summary, out / "trials.png"))
@@ -224,7 +266,13 @@ def plot_trials(summary: dict, path: Path) -> Path:
     ax.plot(numbers, scores, "o", ms=4, label="trial")
     ax.plot(numbers, np.minimum.accumulate(scores), "-", label="best so far")
     ax.axhline(summary["start_score"], color="red", ls="--", lw=1, label=f"start {summary['start_score']:.4f}")
-    ax.axhline(summary["defaults_score"], color="gray", ls=":", lw=1, label=f"the config's own gains {summary['defaults_score']:.4f}")
+    ax.axhline(
+        summary["defaults_score"],
+        color="gray",
+        ls=":",
+        lw=1,
+        label=f"the config's own gains {summary['defaults_score']:.4f}",
+    )
     ax.set_yscale("log")
     ax.set_xlabel("trial")
     ax.set_ylabel(f"score (p95 {summary['metric']} + penalties, m)")

@@ -69,7 +69,9 @@ def tilt_limited_attitude(
     return (*attitude_from_thrust_axis(u_x, u_y, yaw), saturated)
 
 
-def limit_axis_step(u_prev: tuple[float, float], u: tuple[float, float], max_angle_rad: float) -> tuple[float, float, bool]:
+def limit_axis_step(
+    u_prev: tuple[float, float], u: tuple[float, float], max_angle_rad: float
+) -> tuple[float, float, bool]:
     """Turn the thrust axis from ``u_prev`` towards ``u`` (horizontal parts of unit
     vectors, upper hemisphere) by at most ``max_angle_rad``: (u_x, u_y, limited)."""
     n0 = (u_prev[0], u_prev[1], math.sqrt(max(0.0, 1.0 - u_prev[0] ** 2 - u_prev[1] ** 2)))
@@ -119,8 +121,13 @@ class OuterLoopController:
         self._last_axis: tuple[float, float] | None = None
         self._sent.clear()
 
-    def engage(self, state: VehicleState, ref: Reference, thrust_n: float,
-               disturbance_accel_xy: tuple[float, float] = (0.0, 0.0)) -> None:
+    def engage(
+        self,
+        state: VehicleState,
+        ref: Reference,
+        thrust_n: float,
+        disturbance_accel_xy: tuple[float, float] = (0.0, 0.0),
+    ) -> None:
         """Bumpless start (docs/method.md#engagement): integrators and observer set so
         that the command for ``state`` is the attitude the vehicle has and ``thrust_n``,
         the thrust it is flying; ``disturbance_accel_xy`` (m/s^2, NED) is the wind
@@ -161,7 +168,9 @@ class OuterLoopController:
         while len(sent) > 2 and sent[1][0] + self.latency_s < time_s - 1.0:
             sent.popleft()
 
-    def predict(self, time_s: float, position, velocity, accel_now) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
+    def predict(
+        self, time_s: float, position, velocity, accel_now
+    ) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
         """Position and velocity at ``time_s + latency_s``, when this cycle's command takes
         effect: the measurement carried forward through the commands sent for earlier
         samples (each acting from its sample time + latency_s), the vehicle's acceleration
@@ -217,8 +226,9 @@ class OuterLoopController:
             ax_m, ay_m = thrust_acceleration_xy(self._last_thrust_n, self.mass_kg, roll_m, pitch_m, yaw_m)
             bx, by = self.observer.disturbance_accel_m_s2 if self.observer is not None else (0.0, 0.0)
             az_m = GRAVITY_M_S2 - self._last_thrust_n * math.cos(roll_m) * math.cos(pitch_m) / self.mass_kg
-            (px, py, pz), (vx_p, vy_p, vz_p) = self.predict(state.time_s, state.position_ned, state.velocity_ned,
-                                                            (ax_m + bx, ay_m + by, az_m))
+            (px, py, pz), (vx_p, vy_p, vz_p) = self.predict(
+                state.time_s, state.position_ned, state.velocity_ned, (ax_m + bx, ay_m + by, az_m)
+            )
         else:
             vx_p, vy_p, vz_p = vx, vy, vz
         rx, ry, rz = ref.position_ned

@@ -44,7 +44,16 @@ class AdaptiveGains:
 
     __slots__ = ("omega", "eta", "epsilon", "mu", "alpha_min", "alpha_max", "alpha_initial", "alpha")
 
-    def __init__(self, omega: float, eta: float, epsilon: float, mu: float, alpha_min: float, alpha_max: float, alpha_initial: float):
+    def __init__(
+        self,
+        omega: float,
+        eta: float,
+        epsilon: float,
+        mu: float,
+        alpha_min: float,
+        alpha_max: float,
+        alpha_initial: float,
+    ):
         self.omega, self.eta, self.epsilon, self.mu = omega, eta, epsilon, mu
         self.alpha_min, self.alpha_max, self.alpha_initial = alpha_min, alpha_max, alpha_initial
         self.alpha = alpha_initial
@@ -70,7 +79,16 @@ class SlidingModeAxis:
 
     __slots__ = ("slope", "k1", "p1", "k2", "p2", "eps", "adaptive", "integral", "_sigma")
 
-    def __init__(self, slope: float, k1: float, p1: float, k2: float, p2: float, eps: float, adaptive: AdaptiveGains | None = None):
+    def __init__(
+        self,
+        slope: float,
+        k1: float,
+        p1: float,
+        k2: float,
+        p2: float,
+        eps: float,
+        adaptive: AdaptiveGains | None = None,
+    ):
         self.slope, self.k1, self.p1, self.k2, self.p2, self.eps = slope, k1, p1, k2, p2, eps
         self.adaptive = adaptive
         self.integral = 0.0
@@ -116,7 +134,19 @@ class PidAxis:
     e = v_target - v, the D term low-pass filtered, the integral clamped to +-imax.
     """
 
-    __slots__ = ("pos_p", "vel_p", "vel_i", "vel_d", "imax", "filter_hz", "integral", "_err", "_err_prev", "_deriv", "_has_prev")
+    __slots__ = (
+        "pos_p",
+        "vel_p",
+        "vel_i",
+        "vel_d",
+        "imax",
+        "filter_hz",
+        "integral",
+        "_err",
+        "_err_prev",
+        "_deriv",
+        "_has_prev",
+    )
 
     def __init__(self, pos_p: float, vel_p: float, vel_i: float, vel_d: float, imax: float, filter_hz: float):
         self.pos_p, self.vel_p, self.vel_i, self.vel_d = pos_p, vel_p, vel_i, vel_d

@@ -94,14 +94,20 @@ class WindObserver:
     and the thrust actually applied (see :func:`thrust_acceleration_xy`).
     """
 
-    def __init__(self, mass_kg: float, gains_x: tuple[float, float, float], gains_y: tuple[float, float, float], deadband_n: float):
+    def __init__(
+        self,
+        mass_kg: float,
+        gains_x: tuple[float, float, float],
+        gains_y: tuple[float, float, float],
+        deadband_n: float,
+    ):
         self.mass_kg = float(mass_kg)
         self.deadband_n = float(deadband_n)
         self._x = SuperTwistingDifferentiator(gains_x)
         self._y = SuperTwistingDifferentiator(gains_y)
 
     @classmethod
-    def from_config(cls, config) -> "WindObserver":
+    def from_config(cls, config) -> WindObserver:
         """Build from a loaded :class:`~stwind_companion.config.Config`."""
         obs = config.controller.observer
         return cls(config.vehicle.mass_kg, obs.gains_x, obs.gains_y, obs.deadband_n)
@@ -136,7 +142,9 @@ class WindObserver:
         return WindEstimate(self.wind_force_estimate_n, self.disturbance_accel_m_s2)
 
 
-def thrust_acceleration_xy(thrust_n: float, mass_kg: float, roll: float, pitch: float, yaw: float) -> tuple[float, float]:
+def thrust_acceleration_xy(
+    thrust_n: float, mass_kg: float, roll: float, pitch: float, yaw: float
+) -> tuple[float, float]:
     """a_thr = -(T/m) (R e3)_xy: the horizontal acceleration a collective thrust T produces."""
     cr, sr = math.cos(roll), math.sin(roll)
     sp = math.sin(pitch)

@@ -32,7 +32,7 @@ class ThrustMapping:
     scale: float = 1.0
 
     @classmethod
-    def from_hover_throttle(cls, mass_kg: float, hover_throttle: float) -> "ThrustMapping":
+    def from_hover_throttle(cls, mass_kg: float, hover_throttle: float) -> ThrustMapping:
         if not 0.0 < hover_throttle < 1.0:
             raise ValueError(f"hover throttle must be in (0, 1), got {hover_throttle}")
         return cls(mass_kg * GRAVITY_M_S2 / hover_throttle)
@@ -68,7 +68,7 @@ class ThrustScaleEstimator:
         self.reset()
 
     @classmethod
-    def from_config(cls, config) -> "ThrustScaleEstimator":
+    def from_config(cls, config) -> ThrustScaleEstimator:
         ts = config.thrust_scale
         return cls(config.vehicle.mass_kg, ts.time_constant_s, ts.max_correction, ts.max_accel_m_s2)
 

@@ -8,8 +8,8 @@ where numpy's per-call overhead on 3-vectors costs more than the arithmetic.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Mapping
 
 Vec3 = tuple[float, float, float]
 
@@ -33,7 +33,15 @@ class VehicleState:
     body_rates: Vec3 = ZERO3
 
     def is_finite(self) -> bool:
-        values = (self.time_s, *self.position_ned, *self.velocity_ned, self.roll, self.pitch, self.yaw, *self.body_rates)
+        values = (
+            self.time_s,
+            *self.position_ned,
+            *self.velocity_ned,
+            self.roll,
+            self.pitch,
+            self.yaw,
+            *self.body_rates,
+        )
         return all(math.isfinite(v) for v in values)
 
 

@@ -10,17 +10,43 @@ Import this package before anything else imports ``pymavlink.mavutil``: it selec
 MAVLink 2 for the process.
 """
 
-from stwind_companion.mavlink.link import LinkError, MavlinkLink, VehicleClock, load_signing_key, parse_url
 from stwind_companion.mavlink.commands import CommandFailed, Transaction, TxStatus
+from stwind_companion.mavlink.link import LinkError, MavlinkLink, VehicleClock, load_signing_key, parse_url
 from stwind_companion.mavlink.setpoint import AttitudeSetpoint, SetpointEncoder, SetpointError
 from stwind_companion.mavlink.telemetry import (
-    GUIDED_MODES, MODE_GUIDED, MODE_LAND, TelemetryChecks, TelemetryDecoder, TelemetrySample, VehicleStatus, mode_name,
+    GUIDED_MODES,
+    MODE_GUIDED,
+    MODE_LAND,
+    TelemetryChecks,
+    TelemetryDecoder,
+    TelemetrySample,
+    VehicleStatus,
+    mode_name,
 )
 from stwind_companion.mavlink.vehicle import EngageRefused, StreamReport, VehicleLink, land_capacity_n
 
 __all__ = [
-    "AttitudeSetpoint", "CommandFailed", "EngageRefused", "GUIDED_MODES", "LinkError", "MODE_GUIDED", "MODE_LAND",
-    "MavlinkLink", "SetpointEncoder", "SetpointError", "StreamReport", "TelemetryChecks", "TelemetryDecoder",
-    "TelemetrySample", "Transaction", "TxStatus", "VehicleClock", "VehicleLink", "VehicleStatus", "land_capacity_n",
-    "load_signing_key", "mode_name", "parse_url",
+    "AttitudeSetpoint",
+    "CommandFailed",
+    "EngageRefused",
+    "GUIDED_MODES",
+    "LinkError",
+    "MODE_GUIDED",
+    "MODE_LAND",
+    "MavlinkLink",
+    "SetpointEncoder",
+    "SetpointError",
+    "StreamReport",
+    "TelemetryChecks",
+    "TelemetryDecoder",
+    "TelemetrySample",
+    "Transaction",
+    "TxStatus",
+    "VehicleClock",
+    "VehicleLink",
+    "VehicleStatus",
+    "land_capacity_n",
+    "load_signing_key",
+    "mode_name",
+    "parse_url",
 ]

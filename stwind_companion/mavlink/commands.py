@@ -36,7 +36,15 @@ MAV_CMD_NAV_TAKEOFF = 22
 MAV_CMD_SET_MESSAGE_INTERVAL = 511
 MAV_MODE_FLAG_CUSTOM_MODE_ENABLED = 1
 FORCE_DISARM_MAGIC = 21196
-MAV_RESULT = {0: "ACCEPTED", 1: "TEMPORARILY_REJECTED", 2: "DENIED", 3: "UNSUPPORTED", 4: "FAILED", 5: "IN_PROGRESS", 6: "CANCELLED"}
+MAV_RESULT = {
+    0: "ACCEPTED",
+    1: "TEMPORARILY_REJECTED",
+    2: "DENIED",
+    3: "UNSUPPORTED",
+    4: "FAILED",
+    5: "IN_PROGRESS",
+    6: "CANCELLED",
+}
 MAV_RESULT_ACCEPTED = 0
 MAV_RESULT_IN_PROGRESS = 5
 MAV_RESULT_TEMPORARILY_REJECTED = 1
@@ -72,7 +80,7 @@ class Transaction:
 
     # subclasses: _send(link) and on_message(msg, now)
 
-    def start(self, link, now: float) -> "Transaction":
+    def start(self, link, now: float) -> Transaction:
         self.started_at = now
         self._attempt(link, now)
         return self
@@ -96,8 +104,13 @@ class Transaction:
 
     def _expired(self, link, now: float) -> None:
         if self.attempts <= self.retries:
-            log.info("%s: no confirmation after %.1f s, re-sending (try %d of %d)", self.description,
-                     self.timeout_s, self.attempts + 1, self.retries + 1)
+            log.info(
+                "%s: no confirmation after %.1f s, re-sending (try %d of %d)",
+                self.description,
+                self.timeout_s,
+                self.attempts + 1,
+                self.retries + 1,
+            )
             self._attempt(link, now)
         else:
             self.fail(self._timeout_reason())
@@ -170,7 +183,11 @@ class CommandLong(Transaction):
         return ts in (0, self._source[0]) and tc in (0, self._source[1])
 
     def _timeout_reason(self) -> str:
-        return f"no COMMAND_ACK after {self.attempts} tries" if not self.acked else f"not confirmed after {self.attempts} tries"
+        return (
+            f"no COMMAND_ACK after {self.attempts} tries"
+            if not self.acked
+            else f"not confirmed after {self.attempts} tries"
+        )
 
 
 class HeartbeatConfirmed(CommandLong):
@@ -212,8 +229,15 @@ class SetMode(HeartbeatConfirmed):
     """
 
     def __init__(self, custom_mode: int, timeout_s: float, retries: int, confirm_timeout_s: float, decoder):
-        super().__init__(MAV_CMD_DO_SET_MODE, (MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, custom_mode),
-                         f"set mode {mode_name(custom_mode)}", timeout_s, retries, confirm_timeout_s, decoder)
+        super().__init__(
+            MAV_CMD_DO_SET_MODE,
+            (MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, custom_mode),
+            f"set mode {mode_name(custom_mode)}",
+            timeout_s,
+            retries,
+            confirm_timeout_s,
+            decoder,
+        )
         self.custom_mode = custom_mode
         self.legacy_sent = False
 
@@ -238,7 +262,9 @@ class SetMode(HeartbeatConfirmed):
 class ArmDisarm(HeartbeatConfirmed):
     """COMPONENT_ARM_DISARM, confirmed by a HEARTBEAT with the armed flag as asked."""
 
-    def __init__(self, arm: bool, timeout_s: float, retries: int, confirm_timeout_s: float, decoder, force: bool = False):
+    def __init__(
+        self, arm: bool, timeout_s: float, retries: int, confirm_timeout_s: float, decoder, force: bool = False
+    ):
         params = (1.0 if arm else 0.0, float(FORCE_DISARM_MAGIC) if force else 0.0)
         what = ("arm" if arm else "disarm") + (" (forced)" if force else "")
         super().__init__(MAV_CMD_COMPONENT_ARM_DISARM, params, what, timeout_s, retries, confirm_timeout_s, decoder)
@@ -292,7 +318,9 @@ class ParamSet(ParamRead):
         self.param_type = param_type
 
     def _send(self, link) -> None:
-        link.mav.param_set_send(link.target_system, link.target_component, self.name.encode("ascii"), self.wanted, self.param_type)
+        link.mav.param_set_send(
+            link.target_system, link.target_component, self.name.encode("ascii"), self.wanted, self.param_type
+        )
 
     def on_message(self, msg, now: float) -> None:
         Transaction.on_message(self, msg, now)
@@ -307,14 +335,24 @@ class ParamSet(ParamRead):
 def set_message_interval(msg_id: int, rate_hz: float, timeout_s: float, retries: int) -> CommandLong:
     """MAV_CMD_SET_MESSAGE_INTERVAL: param1 message id, param2 interval in us."""
     interval_us = round(1e6 / rate_hz)
-    return CommandLong(MAV_CMD_SET_MESSAGE_INTERVAL, (float(msg_id), float(interval_us), 0.0),
-                       f"message {msg_id} at {rate_hz:g} Hz", timeout_s, retries)
+    return CommandLong(
+        MAV_CMD_SET_MESSAGE_INTERVAL,
+        (float(msg_id), float(interval_us), 0.0),
+        f"message {msg_id} at {rate_hz:g} Hz",
+        timeout_s,
+        retries,
+    )
 
 
 def takeoff(altitude_m: float, timeout_s: float, retries: int) -> CommandLong:
     """MAV_CMD_NAV_TAKEOFF in GUIDED: param7 altitude (m above home)."""
-    return CommandLong(MAV_CMD_NAV_TAKEOFF, (0.0, 0.0, 0.0, math.nan, math.nan, math.nan, float(altitude_m)),
-                       f"take off to {altitude_m:g} m", timeout_s, retries)
+    return CommandLong(
+        MAV_CMD_NAV_TAKEOFF,
+        (0.0, 0.0, 0.0, math.nan, math.nan, math.nan, float(altitude_m)),
+        f"take off to {altitude_m:g} m",
+        timeout_s,
+        retries,
+    )
 
 
 def run_blocking(vehicle, tx: Transaction) -> Transaction:
@@ -328,6 +366,17 @@ def run_blocking(vehicle, tx: Transaction) -> Transaction:
 
 
 __all__ = [
-    "ArmDisarm", "CommandFailed", "CommandLong", "HeartbeatConfirmed", "LinkError", "ParamRead", "ParamSet", "SetMode", "Transaction",
-    "TxStatus", "run_blocking", "set_message_interval", "takeoff",
+    "ArmDisarm",
+    "CommandFailed",
+    "CommandLong",
+    "HeartbeatConfirmed",
+    "LinkError",
+    "ParamRead",
+    "ParamSet",
+    "SetMode",
+    "Transaction",
+    "TxStatus",
+    "run_blocking",
+    "set_message_interval",
+    "takeoff",
 ]

@@ -89,7 +89,7 @@ def parse_url(url: str, default_baud: int) -> Endpoint:
             raise LinkError(f"bad connection URL {url!r}: expected e.g. udpin:0.0.0.0:14550 or tcp:127.0.0.1:5760")
         return Endpoint(url, default_baud, False)
     if url.startswith("serial:"):
-        rest = url[len("serial:"):]
+        rest = url[len("serial:") :]
         device, sep, baud = rest.rpartition(":")
         if not sep or not baud.isdigit():
             device, baud = rest, str(default_baud)
@@ -208,8 +208,15 @@ class MavlinkLink:
         if signing_key is not None:
             # Reject unsigned input: ArduPilot signs everything once signing is on.
             self.conn.setup_signing(signing_key, sign_outgoing=True, allow_unsigned_callback=None)
-        log.info("opened %s (MAVLink 2%s), sysid %d compid %d -> target %d/%d", url,
-                 ", signed" if self.signed else "", source_system, source_component, target_system, target_component)
+        log.info(
+            "opened %s (MAVLink 2%s), sysid %d compid %d -> target %d/%d",
+            url,
+            ", signed" if self.signed else "",
+            source_system,
+            source_component,
+            target_system,
+            target_component,
+        )
 
     # --- sending ---------------------------------------------------------------------
 
@@ -235,7 +242,7 @@ class MavlinkLink:
             return
         msg_id = (int(self.clock.now() * 1000) % 65535) + 1  # non-zero id marks a chunked text
         for seq, start in enumerate(range(0, len(data), STATUSTEXT_MAX_CHARS)):
-            self.mav.statustext_send(severity, data[start:start + STATUSTEXT_MAX_CHARS], msg_id, seq)
+            self.mav.statustext_send(severity, data[start : start + STATUSTEXT_MAX_CHARS], msg_id, seq)
 
     def send_named_float(self, time_boot_ms: int, name: str, value: float) -> None:
         self.mav.named_value_float_send(int(time_boot_ms) & 0xFFFFFFFF, name.encode("ascii")[:10], float(value))

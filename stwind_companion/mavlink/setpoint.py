@@ -57,14 +57,16 @@ class SetpointEncoder:
         self.thrust_max_n = thrust_max_n
 
     @classmethod
-    def from_config(cls, config, mapping: ThrustMapping) -> "SetpointEncoder":
+    def from_config(cls, config, mapping: ThrustMapping) -> SetpointEncoder:
         lim = config.limits
         return cls(mapping, lim.angle_max_rad, lim.thrust_min_n, lim.thrust_max_n)
 
     def encode(self, cmd: AttitudeThrustCommand) -> AttitudeSetpoint:
         values = (cmd.roll, cmd.pitch, cmd.yaw, cmd.thrust_n)
         if not all(math.isfinite(v) for v in values):
-            raise SetpointError(f"command not finite: roll {cmd.roll}, pitch {cmd.pitch}, yaw {cmd.yaw}, thrust {cmd.thrust_n}")
+            raise SetpointError(
+                f"command not finite: roll {cmd.roll}, pitch {cmd.pitch}, yaw {cmd.yaw}, thrust {cmd.thrust_n}"
+            )
         yaw = wrap_pi(cmd.yaw)
         roll, pitch = cmd.roll, cmd.pitch
         if tilt_angle(roll, pitch) > self.angle_max_rad:
@@ -94,6 +96,13 @@ class SetpointEncoder:
 def send_setpoint(link, setpoint: AttitudeSetpoint, time_boot_ms: int) -> None:
     """SET_ATTITUDE_TARGET; ``time_boot_ms`` echoes the telemetry sample it answers."""
     link.mav.set_attitude_target_send(
-        int(time_boot_ms) & 0xFFFFFFFF, link.target_system, link.target_component, setpoint.type_mask,
-        list(setpoint.quaternion), 0.0, 0.0, 0.0, setpoint.thrust_normalized,
+        int(time_boot_ms) & 0xFFFFFFFF,
+        link.target_system,
+        link.target_component,
+        setpoint.type_mask,
+        list(setpoint.quaternion),
+        0.0,
+        0.0,
+        0.0,
+        setpoint.thrust_normalized,
     )

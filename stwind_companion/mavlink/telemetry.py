@@ -33,10 +33,32 @@ log = logging.getLogger(__name__)
 
 GUIDED_MODES = {4: "GUIDED", 20: "GUIDED_NOGPS"}
 COPTER_MODES = {
-    0: "STABILIZE", 1: "ACRO", 2: "ALT_HOLD", 3: "AUTO", 4: "GUIDED", 5: "LOITER", 6: "RTL", 7: "CIRCLE",
-    9: "LAND", 11: "DRIFT", 13: "SPORT", 14: "FLIP", 15: "AUTOTUNE", 16: "POSHOLD", 17: "BRAKE", 18: "THROW",
-    19: "AVOID_ADSB", 20: "GUIDED_NOGPS", 21: "SMART_RTL", 22: "FLOWHOLD", 23: "FOLLOW", 24: "ZIGZAG",
-    25: "SYSTEMID", 26: "AUTOROTATE", 27: "AUTO_RTL", 28: "TURTLE",
+    0: "STABILIZE",
+    1: "ACRO",
+    2: "ALT_HOLD",
+    3: "AUTO",
+    4: "GUIDED",
+    5: "LOITER",
+    6: "RTL",
+    7: "CIRCLE",
+    9: "LAND",
+    11: "DRIFT",
+    13: "SPORT",
+    14: "FLIP",
+    15: "AUTOTUNE",
+    16: "POSHOLD",
+    17: "BRAKE",
+    18: "THROW",
+    19: "AVOID_ADSB",
+    20: "GUIDED_NOGPS",
+    21: "SMART_RTL",
+    22: "FLOWHOLD",
+    23: "FOLLOW",
+    24: "ZIGZAG",
+    25: "SYSTEMID",
+    26: "AUTOROTATE",
+    27: "AUTO_RTL",
+    28: "TURTLE",
 }
 MODE_LAND = 9
 MODE_GUIDED = 4
@@ -61,7 +83,7 @@ class VehicleStatus:
     base_mode: int
     mav_type: int
     autopilot: int
-    count: int          # heartbeats received so far (this one included)
+    count: int  # heartbeats received so far (this one included)
     received_at: float  # VehicleClock time
 
     @property
@@ -87,8 +109,8 @@ class TelemetrySample:
     """One accepted state sample; ``position_reset_ned`` is non-zero when it ends a reset."""
 
     state: VehicleState
-    dt_s: float | None            # vehicle time since the previous accepted sample
-    received_at: float            # VehicleClock time of arrival
+    dt_s: float | None  # vehicle time since the previous accepted sample
+    received_at: float  # VehicleClock time of arrival
     position_reset_ned: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
 
@@ -100,7 +122,7 @@ class TelemetryChecks:
     position_reset_samples: int
 
     @classmethod
-    def from_config(cls, config) -> "TelemetryChecks":
+    def from_config(cls, config) -> TelemetryChecks:
         c = config.supervisor.checks
         return cls(c.max_attitude_age_s, c.max_position_jump_m, c.max_velocity_m_s, c.position_reset_samples)
 
@@ -122,13 +144,13 @@ class TelemetryDecoder:
         self.status: VehicleStatus | None = None
         self.ekf_flags: int | None = None
         self.attitude: AttitudeSample | None = None
-        self.attitude_target = None          # newest ATTITUDE_TARGET message
+        self.attitude_target = None  # newest ATTITUDE_TARGET message
         self.named_values: dict[str, tuple[float, float]] = {}  # name -> (time_s, value)
         self.statustexts: collections.deque[tuple[float, int, str]] = collections.deque(maxlen=50)
         self.rejected: collections.Counter[str] = collections.Counter()
         self.message_counts: collections.Counter[str] = collections.Counter()
         self.last_sample: TelemetrySample | None = None
-        self.time_boot_s: float | None = None   # newest vehicle time seen on any message
+        self.time_boot_s: float | None = None  # newest vehicle time seen on any message
         self.latency = LoopLatency()
         self._heartbeats = 0
         self._jump_candidates: list[VehicleState] = []
@@ -167,8 +189,14 @@ class TelemetryDecoder:
         self._heartbeats += 1
         previous = self.status
         self.status = VehicleStatus(
-            int(msg.custom_mode), bool(msg.base_mode & MAV_MODE_FLAG_SAFETY_ARMED), int(msg.system_status),
-            int(msg.base_mode), int(msg.type), int(msg.autopilot), self._heartbeats, now,
+            int(msg.custom_mode),
+            bool(msg.base_mode & MAV_MODE_FLAG_SAFETY_ARMED),
+            int(msg.system_status),
+            int(msg.base_mode),
+            int(msg.type),
+            int(msg.autopilot),
+            self._heartbeats,
+            now,
         )
         if previous is None or previous.custom_mode != self.status.custom_mode or previous.armed != self.status.armed:
             log.info("vehicle: %s, %s", self.status.mode, "armed" if self.status.armed else "disarmed")
@@ -190,8 +218,9 @@ class TelemetryDecoder:
         if not _finite(*values):
             self.rejected["attitude not finite"] += 1
             return
-        self.attitude = AttitudeSample(ms_to_s(msg.time_boot_ms), msg.roll, msg.pitch, msg.yaw,
-                                       (msg.rollspeed, msg.pitchspeed, msg.yawspeed))
+        self.attitude = AttitudeSample(
+            ms_to_s(msg.time_boot_ms), msg.roll, msg.pitch, msg.yaw, (msg.rollspeed, msg.pitchspeed, msg.yawspeed)
+        )
 
     # --- the checked state sample ----------------------------------------------------
 
@@ -214,7 +243,9 @@ class TelemetryDecoder:
         last = self.last_sample
         if last is not None and t <= last.state.time_s:
             if last.state.time_s - t > REBOOT_BACKWARDS_S:
-                log.warning("vehicle time went back %.1f s: autopilot rebooted; restarting telemetry", last.state.time_s - t)
+                log.warning(
+                    "vehicle time went back %.1f s: autopilot rebooted; restarting telemetry", last.state.time_s - t
+                )
                 self.last_sample = last = None
                 self._jump_candidates.clear()
             else:
@@ -242,7 +273,11 @@ class TelemetryDecoder:
                 first = self._jump_candidates[0]
                 before = _predict(last.state, first.time_s)
                 reset = tuple(a - b for a, b in zip(first.position_ned, before))  # type: ignore[assignment]
-                log.warning("position reset accepted: offset (%.2f, %.2f, %.2f) m over %d samples", *reset, len(self._jump_candidates))
+                log.warning(
+                    "position reset accepted: offset (%.2f, %.2f, %.2f) m over %d samples",
+                    *reset,
+                    len(self._jump_candidates),
+                )
             self._jump_candidates.clear()
         else:
             dt = None

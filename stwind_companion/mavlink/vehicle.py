@@ -54,7 +54,7 @@ class EngageRefused(RuntimeError):
 class StreamReport:
     """Outcome of :meth:`VehicleLink.setup_streams`, per message name."""
 
-    interval_result: dict[str, str] = field(default_factory=dict)   # ACCEPTED / DENIED / no ACK
+    interval_result: dict[str, str] = field(default_factory=dict)  # ACCEPTED / DENIED / no ACK
     fallback_streams: dict[int, float] = field(default_factory=dict)  # REQUEST_DATA_STREAM id -> Hz
 
 
@@ -76,13 +76,20 @@ class VehicleLink:
         self.setpoints_sent = 0
 
     @classmethod
-    def open(cls, config, url: str | None = None, tlog_path=None, clock: VehicleClock | None = None) -> "VehicleLink":
+    def open(cls, config, url: str | None = None, tlog_path=None, clock: VehicleClock | None = None) -> VehicleLink:
         m = config.mavlink
         key = load_signing_key(m.signing_key_file) if m.signing_key_file else None
         link = MavlinkLink(
-            url or m.connect, source_system=m.source_system, source_component=m.source_component,
-            target_system=m.target_system, target_component=m.target_component, baud=m.baud,
-            heartbeat_rate_hz=m.heartbeat_rate_hz, signing_key=key, tlog_path=tlog_path, clock=clock,
+            url or m.connect,
+            source_system=m.source_system,
+            source_component=m.source_component,
+            target_system=m.target_system,
+            target_component=m.target_component,
+            baud=m.baud,
+            heartbeat_rate_hz=m.heartbeat_rate_hz,
+            signing_key=key,
+            tlog_path=tlog_path,
+            clock=clock,
         )
         return cls(link, TelemetryDecoder(TelemetryChecks.from_config(config)), config)
 
@@ -122,15 +129,28 @@ class VehicleLink:
     # --- commands ----------------------------------------------------------------------
 
     def set_mode(self, custom_mode: int) -> Transaction:
-        return self.submit(commands.SetMode(custom_mode, self.command_timeout_s, self.command_retries,
-                                            self.mode_confirm_timeout_s, self.decoder))
+        return self.submit(
+            commands.SetMode(
+                custom_mode, self.command_timeout_s, self.command_retries, self.mode_confirm_timeout_s, self.decoder
+            )
+        )
 
     def arm(self) -> Transaction:
-        return self.submit(commands.ArmDisarm(True, self.command_timeout_s, 0, self.mode_confirm_timeout_s, self.decoder))
+        return self.submit(
+            commands.ArmDisarm(True, self.command_timeout_s, 0, self.mode_confirm_timeout_s, self.decoder)
+        )
 
     def disarm(self, force: bool = False) -> Transaction:
-        return self.submit(commands.ArmDisarm(False, self.command_timeout_s, self.command_retries,
-                                              self.mode_confirm_timeout_s, self.decoder, force=force))
+        return self.submit(
+            commands.ArmDisarm(
+                False,
+                self.command_timeout_s,
+                self.command_retries,
+                self.mode_confirm_timeout_s,
+                self.decoder,
+                force=force,
+            )
+        )
 
     def takeoff(self, altitude_m: float) -> Transaction:
         return self.submit(commands.takeoff(altitude_m, self.command_timeout_s, self.command_retries))
@@ -161,18 +181,26 @@ class VehicleLink:
         while self.decoder.status is None:
             if self.clock.now() >= deadline:
                 seen = sorted(self.link.other_systems)
-                hint = (f"; heard sysid {', '.join(map(str, seen))}: set mavlink.target_system" if seen else
-                        "; check the URL, the autopilot's MAVLink output and the signing key")
-                raise LinkError(f"no HEARTBEAT from sysid {self.link.target_system} on {self.link.url} "
-                                f"within {timeout_s:g} s{hint}")
+                hint = (
+                    f"; heard sysid {', '.join(map(str, seen))}: set mavlink.target_system"
+                    if seen
+                    else "; check the URL, the autopilot's MAVLink output and the signing key"
+                )
+                raise LinkError(
+                    f"no HEARTBEAT from sysid {self.link.target_system} on {self.link.url} within {timeout_s:g} s{hint}"
+                )
             self.pump(0.1)
         status = self.decoder.status
         if self.link.peer_signs and not self.link.signed:
-            raise LinkError("the autopilot signs its MAVLink 2 messages, so it drops unsigned commands: "
-                            "set mavlink.signing_key_file to the key it was given (SETUP_SIGNING)")
+            raise LinkError(
+                "the autopilot signs its MAVLink 2 messages, so it drops unsigned commands: "
+                "set mavlink.signing_key_file to the key it was given (SETUP_SIGNING)"
+            )
         if status.autopilot != MAV_AUTOPILOT_ARDUPILOTMEGA:
-            raise EngageRefused(f"the vehicle's autopilot type is {status.autopilot}, not ArduPilot (3): "
-                                "its mode numbers and SET_ATTITUDE_TARGET handling are unknown")
+            raise EngageRefused(
+                f"the vehicle's autopilot type is {status.autopilot}, not ArduPilot (3): "
+                "its mode numbers and SET_ATTITUDE_TARGET handling are unknown"
+            )
         log.info("autopilot heartbeat: %s, %s", status.mode, "armed" if status.armed else "disarmed")
 
     def setup_streams(self, rates) -> StreamReport:
@@ -195,8 +223,9 @@ class VehicleLink:
             log.warning("%s: SET_MESSAGE_INTERVAL %s; falling back to REQUEST_DATA_STREAM %d", name, result, group)
             report.fallback_streams[group] = max(rate, report.fallback_streams.get(group, 0.0))
         for group, rate in report.fallback_streams.items():
-            self.link.mav.request_data_stream_send(self.link.target_system, self.link.target_component,
-                                                   group, max(1, int(round(rate))), 1)
+            self.link.mav.request_data_stream_send(
+                self.link.target_system, self.link.target_component, group, max(1, int(round(rate))), 1
+            )
         return report
 
     def read_param(self, name: str) -> commands.ParamRead:
@@ -229,8 +258,15 @@ class VehicleLink:
                 "(e.g. MAVProxy 'param set GUID_OPTIONS %d'), or set mavlink.set_guid_options: true" % (value | 8)
             )
         new = value | GUID_OPTIONS_THRUST_AS_THRUST
-        self.execute(commands.ParamSet("GUID_OPTIONS", new, read.param_type or commands.MAV_PARAM_TYPE_REAL32,
-                                       self.param_timeout_s, self.command_retries))
+        self.execute(
+            commands.ParamSet(
+                "GUID_OPTIONS",
+                new,
+                read.param_type or commands.MAV_PARAM_TYPE_REAL32,
+                self.param_timeout_s,
+                self.command_retries,
+            )
+        )
         log.warning("GUID_OPTIONS was %d; set to %d (thrust field read as thrust)", value, new)
         return new
 

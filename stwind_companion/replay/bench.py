@@ -35,13 +35,15 @@ def bench_replay(paths, config, mass_kg: float | None = None, repeats: int = 3) 
         flying_min = np.count_nonzero(result.flying & result.valid) / result.rate_hz / 60.0
         span_min = (result.time_s[-1] - result.time_s[0]) / 60.0
         total = min(read_s) + min(replay_s)
-        out.append({
-            "log": str(path),
-            "log_minutes": round(span_min, 3),
-            "flight_minutes": round(flying_min, 3),
-            "read_s": round(min(read_s), 4),
-            "replay_s": round(min(replay_s), 4),
-            "seconds_per_flight_minute": round(total / flying_min, 4) if flying_min > 0 else None,
-            "seconds_per_log_minute": round(total / span_min, 4),
-        })
+        out.append(
+            {
+                "log": str(path),
+                "log_minutes": round(span_min, 3),
+                "flight_minutes": round(flying_min, 3),
+                "read_s": round(min(read_s), 4),
+                "replay_s": round(min(replay_s), 4),
+                "seconds_per_flight_minute": round(total / flying_min, 4) if flying_min > 0 else None,
+                "seconds_per_log_minute": round(total / span_min, 4),
+            }
+        )
     return out

@@ -35,8 +35,10 @@ def register(sub) -> None:
 def main(args) -> int:
     config = load_config(args.config)
     if args.mass_kg is None:
-        log.warning("no --mass-kg: forces in N assume the config's vehicle.mass_kg = %g kg (m/s^2 figures do not depend on it)",
-                    config.vehicle.mass_kg)
+        log.warning(
+            "no --mass-kg: forces in N assume the config's vehicle.mass_kg = %g kg (m/s^2 figures do not depend on it)",
+            config.vehicle.mass_kg,
+        )
     try:
         result = replay_log(args.log, config, args.mass_kg)
     except LogError as exc:

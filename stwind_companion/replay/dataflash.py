@@ -27,7 +27,15 @@ from pymavlink import DFReader, mavutil
 
 from stwind_companion import frames
 from stwind_companion.replay.capture import captured_output
-from stwind_companion.replay.series import MAX_SPEED_M_S, Channel, FlightLog, LogError, StepSignal, hover_throttle, make_channel
+from stwind_companion.replay.series import (
+    MAX_SPEED_M_S,
+    Channel,
+    FlightLog,
+    LogError,
+    StepSignal,
+    hover_throttle,
+    make_channel,
+)
 
 log = logging.getLogger(__name__)
 
@@ -64,9 +72,13 @@ def read_records(path: Path) -> tuple[dict[str, list], list[str]]:
                 _read_indexed(reader, records)
         except Exception as exc:  # noqa: BLE001 - a damaged log may break the parser anywhere
             log.debug("DataFlash parse stopped", exc_info=True)
-            warnings.append(f"reading stopped at byte {reader.offset} of {reader.data_len} ({type(exc).__name__}: {exc}); using what was read")
+            warnings.append(
+                f"reading stopped at byte {reader.offset} of {reader.data_len} ({type(exc).__name__}: {exc}); using what was read"
+            )
         if indexed_end > reader.data_len:
-            warnings.append(f"the log ends inside a message (byte {reader.data_len}): truncated; the replay ends where the data does")
+            warnings.append(
+                f"the log ends inside a message (byte {reader.data_len}): truncated; the replay ends where the data does"
+            )
     bad = sum(int(m.group(1)) for m in map(re.compile(r"Skipped (\d+) bad bytes").search, printed) if m)
     bad += sum(1 for line in printed if line.startswith("bad header"))
     if bad:
@@ -76,7 +88,9 @@ def read_records(path: Path) -> tuple[dict[str, list], list[str]]:
 
 def _indexed_end(reader) -> int:
     """Byte offset where the last message found by the index ends."""
-    ends = [reader.offsets[t][-1] + reader.formats[t].len for t in range(256) if reader.counts[t] and t in reader.formats]
+    ends = [
+        reader.offsets[t][-1] + reader.formats[t].len for t in range(256) if reader.counts[t] and t in reader.formats
+    ]
     return max(ends, default=0)
 
 
@@ -139,7 +153,9 @@ def _velocity(path, records, jump, warnings) -> Channel:
             core = min(cores)
             msgs = [m for m in msgs if getattr(m, "C", 0) == core]
             values = [[m.VN, m.VE, m.VD] for m in msgs]
-            return make_channel(_times(msgs), values, f"{name} (core {core})", -MAX_SPEED_M_S, MAX_SPEED_M_S, jump, warnings)
+            return make_channel(
+                _times(msgs), values, f"{name} (core {core})", -MAX_SPEED_M_S, MAX_SPEED_M_S, jump, warnings
+            )
     msgs = records.get("POS", [])
     if len(msgs) < 3:
         raise LogError(f"{path}: no velocity: the log has neither EKF velocities (XKF1/NKF1) nor POS positions")
@@ -172,7 +188,10 @@ def _thrust(path, msgs, params, replay_config, jump, warnings) -> tuple[Channel,
 
 
 def _mode(msgs) -> StepSignal:
-    names = [mavutil.mode_mapping_acm.get(int(getattr(m, "ModeNum", m.Mode)), f"MODE{int(getattr(m, 'ModeNum', m.Mode))}") for m in msgs]
+    names = [
+        mavutil.mode_mapping_acm.get(int(getattr(m, "ModeNum", m.Mode)), f"MODE{int(getattr(m, 'ModeNum', m.Mode))}")
+        for m in msgs
+    ]
     return StepSignal(list(_times(msgs)), names, "UNKNOWN")
 
 
@@ -189,7 +208,9 @@ def _armed(records) -> StepSignal:
 
 def _flying(records, armed: StepSignal, warnings: list[str]) -> StepSignal:
     ev = records.get("EV", [])
-    events = [(float(t), m.Id == EV_NOT_LANDED) for m, t in zip(ev, _times(ev)) if m.Id in (EV_NOT_LANDED, EV_LAND_COMPLETE)]
+    events = [
+        (float(t), m.Id == EV_NOT_LANDED) for m, t in zip(ev, _times(ev)) if m.Id in (EV_NOT_LANDED, EV_LAND_COMPLETE)
+    ]
     if not events:
         warnings.append("no land-detector events (EV 18/28) in the log: every armed moment counts as flying")
         return armed

@@ -57,8 +57,8 @@ class AlarmThresholds:
     warn_hold_s: float
     alarm_force_n: float
     alarm_hold_s: float
-    angle_max_deg: float | None     # the logged vehicle's tilt limit ("capacity" scaling)
-    capacity_n: float | None        # m g tan(angle_max)
+    angle_max_deg: float | None  # the logged vehicle's tilt limit ("capacity" scaling)
+    capacity_n: float | None  # m g tan(angle_max)
 
 
 def log_angle_max_rad(params: dict[str, float]) -> float | None:
@@ -87,8 +87,10 @@ def alarm_thresholds(config, mass_kg: float, params: dict[str, float], warnings:
     if angle is None:
         angle = deg_to_rad(rc.param_defaults.angle_max_deg)
         if rc.threshold_scaling == "capacity":
-            warnings.append(f"no ATC_ANGLE_MAX / ANGLE_MAX in the log: assuming {rc.param_defaults.angle_max_deg:g} deg"
-                            " (config replay.param_defaults.angle_max_deg)")
+            warnings.append(
+                f"no ATC_ANGLE_MAX / ANGLE_MAX in the log: assuming {rc.param_defaults.angle_max_deg:g} deg"
+                " (config replay.param_defaults.angle_max_deg)"
+            )
     capacity = mass_kg * GRAVITY_M_S2 * math.tan(angle)
     warn, alarm = a.levels_n(config.vehicle.mass_kg, angle)
     if rc.threshold_scaling == "none":
@@ -98,8 +100,16 @@ def alarm_thresholds(config, mass_kg: float, params: dict[str, float], warnings:
     else:
         own_angle = angle if a.relative else config.limits.angle_max_rad
         factor = capacity / (config.vehicle.weight_n * math.tan(own_angle))
-    return AlarmThresholds(rc.threshold_scaling, factor, warn * factor, a.warn_hold_s,
-                           alarm * factor, a.alarm_hold_s, rad_to_deg(angle), capacity)
+    return AlarmThresholds(
+        rc.threshold_scaling,
+        factor,
+        warn * factor,
+        a.warn_hold_s,
+        alarm * factor,
+        a.alarm_hold_s,
+        rad_to_deg(angle),
+        capacity,
+    )
 
 
 @dataclass
@@ -111,18 +121,18 @@ class ReplayResult:
     mass_source: str
     thresholds: AlarmThresholds
     rate_hz: float
-    time_s: np.ndarray              # (N,)
-    valid: np.ndarray               # (N,) bool: every channel had data around this time
-    velocity_ned: np.ndarray        # (N, 3) m/s
-    attitude_rad: np.ndarray        # (N, 3) roll, pitch, yaw
-    thrust_n: np.ndarray            # (N,) T used in the observer's known input
-    thrust_scale: np.ndarray        # (N,) learned k
-    force_n: np.ndarray             # (N, 2) F_hat x, y (NaN where invalid)
+    time_s: np.ndarray  # (N,)
+    valid: np.ndarray  # (N,) bool: every channel had data around this time
+    velocity_ned: np.ndarray  # (N, 3) m/s
+    attitude_rad: np.ndarray  # (N, 3) roll, pitch, yaw
+    thrust_n: np.ndarray  # (N,) T used in the observer's known input
+    thrust_scale: np.ndarray  # (N,) learned k
+    force_n: np.ndarray  # (N, 2) F_hat x, y (NaN where invalid)
     mode: list[str]
-    armed: np.ndarray               # (N,) bool
-    flying: np.ndarray              # (N,) bool: the autopilot says so, and no ground contact seen
-    alarm_level: np.ndarray         # (N,) int, AlarmLevel
-    settled: np.ndarray             # (N,) bool: replay.settle_s past a take-off and an observer restart
+    armed: np.ndarray  # (N,) bool
+    flying: np.ndarray  # (N,) bool: the autopilot says so, and no ground contact seen
+    alarm_level: np.ndarray  # (N,) int, AlarmLevel
+    settled: np.ndarray  # (N,) bool: replay.settle_s past a take-off and an observer restart
     true_force_n: np.ndarray | None = None  # (N, 2) logged truth (NaN where none), if the log has it
     events: list[AlarmEvent] = field(default_factory=list)
 
@@ -164,7 +174,9 @@ def replay_flight(flight: FlightLog, config, mass_kg: float, mass_source: str) -
     ts = config.thrust_scale
     scale_estimator = ThrustScaleEstimator(mass_kg, ts.time_constant_s, ts.max_correction, ts.max_accel_m_s2)
     thresholds = alarm_thresholds(config, mass_kg, flight.params, flight.warnings)
-    alarm = WindAlarm(thresholds.warn_force_n, thresholds.warn_hold_s, thresholds.alarm_force_n, thresholds.alarm_hold_s)
+    alarm = WindAlarm(
+        thresholds.warn_force_n, thresholds.warn_hold_s, thresholds.alarm_force_n, thresholds.alarm_hold_s
+    )
 
     n = grid.size
     settled = np.zeros(n, dtype=bool)
@@ -196,8 +208,10 @@ def replay_flight(flight: FlightLog, config, mass_kg: float, mass_source: str) -
         # ground_thrust_fraction of the weight would drop the vehicle at >= 0.4 g, so it
         # cannot last ground_hold_s while |vd| stays small (in wind ArduCopter's land
         # detector may never fire after touchdown, docs/arducopter.md#land-and-the-land-detector)
-        low = (thrust_raw * scale * math.cos(roll) * math.cos(pitch) < rc.ground_thrust_fraction * weight
-               and abs(vel[k, 2]) < rc.ground_max_climb_m_s)
+        low = (
+            thrust_raw * scale * math.cos(roll) * math.cos(pitch) < rc.ground_thrust_fraction * weight
+            and abs(vel[k, 2]) < rc.ground_max_climb_m_s
+        )
         low_since = (low_since if low_since is not None else grid[k]) if low else None
         if low_since is not None and grid[k] - low_since >= rc.ground_hold_s:
             flying[k] = False
@@ -227,10 +241,25 @@ def replay_flight(flight: FlightLog, config, mass_kg: float, mass_source: str) -
         truth, ok_truth = resample(flight.true_force, grid, rc.max_gap_s)
         truth[~ok_truth] = np.nan
     return ReplayResult(
-        flight=flight, mass_kg=mass_kg, mass_source=mass_source, thresholds=thresholds, rate_hz=rc.rate_hz,
-        time_s=grid, valid=valid, velocity_ned=vel, attitude_rad=att, thrust_n=thrust, thrust_scale=scale_k,
-        force_n=force, mode=flight.mode.at(grid), armed=armed, flying=flying, alarm_level=level, settled=settled,
-        true_force_n=truth, events=events,
+        flight=flight,
+        mass_kg=mass_kg,
+        mass_source=mass_source,
+        thresholds=thresholds,
+        rate_hz=rc.rate_hz,
+        time_s=grid,
+        valid=valid,
+        velocity_ned=vel,
+        attitude_rad=att,
+        thrust_n=thrust,
+        thrust_scale=scale_k,
+        force_n=force,
+        mode=flight.mode.at(grid),
+        armed=armed,
+        flying=flying,
+        alarm_level=level,
+        settled=settled,
+        true_force_n=truth,
+        events=events,
     )
 
 

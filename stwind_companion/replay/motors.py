@@ -49,7 +49,11 @@ class MotorCurve:
     pwm_max: float
 
     def __post_init__(self) -> None:
-        if not (-1.0 <= self.thrust_expo <= 1.0 and 0.0 <= self.spin_min < self.spin_max <= 1.0 and self.pwm_min < self.pwm_max):
+        if not (
+            -1.0 <= self.thrust_expo <= 1.0
+            and 0.0 <= self.spin_min < self.spin_max <= 1.0
+            and self.pwm_min < self.pwm_max
+        ):
             raise ValueError(f"inconsistent motor parameters {self}")
 
     def thrust_from_pwm(self, pwm: np.ndarray) -> np.ndarray:

@@ -14,9 +14,29 @@ from stwind_companion.frames import rad_to_deg, tilt_angle
 from stwind_companion.replay.engine import LEVEL_NAMES, ReplayResult
 
 CSV_COLUMNS = (
-    "time_s", "fx_n", "fy_n", "fx_m_s2", "fy_m_s2", "force_n", "accel_m_s2", "alarm_state", "mode", "armed", "flying",
-    "valid", "thrust_n", "thrust_scale", "roll_deg", "pitch_deg", "yaw_deg", "tilt_deg", "vn_m_s", "ve_m_s", "vd_m_s",
-    "true_fx_n", "true_fy_n",
+    "time_s",
+    "fx_n",
+    "fy_n",
+    "fx_m_s2",
+    "fy_m_s2",
+    "force_n",
+    "accel_m_s2",
+    "alarm_state",
+    "mode",
+    "armed",
+    "flying",
+    "valid",
+    "thrust_n",
+    "thrust_scale",
+    "roll_deg",
+    "pitch_deg",
+    "yaw_deg",
+    "tilt_deg",
+    "vn_m_s",
+    "ve_m_s",
+    "vd_m_s",
+    "true_fx_n",
+    "true_fy_n",
 )
 
 
@@ -40,16 +60,33 @@ def write_csv(result: ReplayResult, path: Path) -> Path:
         w.writerow(CSV_COLUMNS)
         for k in range(r.time_s.size):
             roll, pitch, yaw = r.attitude_rad[k]
-            w.writerow((
-                f"{r.time_s[k]:.3f}", _num(r.force_n[k, 0], ".4f"), _num(r.force_n[k, 1], ".4f"),
-                _num(acc[k, 0], ".4f"), _num(acc[k, 1], ".4f"), _num(mag[k], ".4f"), _num(mag[k] / r.mass_kg, ".4f"),
-                LEVEL_NAMES[r.alarm_level[k]], r.mode[k], int(r.armed[k]), int(r.flying[k]), int(r.valid[k]),
-                _num(r.thrust_n[k], ".3f"), f"{r.thrust_scale[k]:.4f}",
-                f"{rad_to_deg(roll):.3f}", f"{rad_to_deg(pitch):.3f}", f"{rad_to_deg(yaw) % 360.0:.3f}",
-                f"{rad_to_deg(tilt_angle(roll, pitch)):.3f}",
-                f"{r.velocity_ned[k, 0]:.4f}", f"{r.velocity_ned[k, 1]:.4f}", f"{r.velocity_ned[k, 2]:.4f}",
-                _num(truth[k, 0], ".4f"), _num(truth[k, 1], ".4f"),
-            ))
+            w.writerow(
+                (
+                    f"{r.time_s[k]:.3f}",
+                    _num(r.force_n[k, 0], ".4f"),
+                    _num(r.force_n[k, 1], ".4f"),
+                    _num(acc[k, 0], ".4f"),
+                    _num(acc[k, 1], ".4f"),
+                    _num(mag[k], ".4f"),
+                    _num(mag[k] / r.mass_kg, ".4f"),
+                    LEVEL_NAMES[r.alarm_level[k]],
+                    r.mode[k],
+                    int(r.armed[k]),
+                    int(r.flying[k]),
+                    int(r.valid[k]),
+                    _num(r.thrust_n[k], ".3f"),
+                    f"{r.thrust_scale[k]:.4f}",
+                    f"{rad_to_deg(roll):.3f}",
+                    f"{rad_to_deg(pitch):.3f}",
+                    f"{rad_to_deg(yaw) % 360.0:.3f}",
+                    f"{rad_to_deg(tilt_angle(roll, pitch)):.3f}",
+                    f"{r.velocity_ned[k, 0]:.4f}",
+                    f"{r.velocity_ned[k, 1]:.4f}",
+                    f"{r.velocity_ned[k, 2]:.4f}",
+                    _num(truth[k, 0], ".4f"),
+                    _num(truth[k, 1], ".4f"),
+                )
+            )
     return path
 
 
@@ -71,25 +108,37 @@ def format_text(summary: dict) -> str:
     for key in ("warning", "alarm"):
         lv = s[key]
         fired = ", ".join(f"{t:.2f} s" for t in lv["fired_at_s"]) or "never"
-        lines.append(f"  {key}: > {lv['force_n']:.2f} N ({lv['accel_m_s2']:.2f} m/s^2) for {lv['hold_s']:g} s: fired {fired};"
-                     f" flew {lv['flight_time_above_s']:.2f} s above")
+        lines.append(
+            f"  {key}: > {lv['force_n']:.2f} N ({lv['accel_m_s2']:.2f} m/s^2) for {lv['hold_s']:g} s: fired {fired};"
+            f" flew {lv['flight_time_above_s']:.2f} s above"
+        )
     th = s["thresholds"]
-    lines.append(f"  levels: scaling '{th['scaling']}' x{th['factor']}, tilt capacity {th['capacity_n']} N at {th['angle_max_deg']} deg")
+    lines.append(
+        f"  levels: scaling '{th['scaling']}' x{th['factor']}, tilt capacity {th['capacity_n']} N at {th['angle_max_deg']} deg"
+    )
     if s["truth"]:
         tr = s["truth"]
-        lines.append(f"  vs the logged true force ({tr['source']}, {tr['scored_s']:.1f} s scored from {tr['first_scored_s']:.1f} s):"
-                     f" RMS error {tr['rms_error_n']:.3f} N = {100 * tr['rms_error_fraction']:.1f} % of {tr['mean_true_force_n']:.2f} N")
+        lines.append(
+            f"  vs the logged true force ({tr['source']}, {tr['scored_s']:.1f} s scored from {tr['first_scored_s']:.1f} s):"
+            f" RMS error {tr['rms_error_n']:.3f} N = {100 * tr['rms_error_fraction']:.1f} % of {tr['mean_true_force_n']:.2f} N"
+        )
     if s["peak_flying"]:
         p = s["peak_flying"]
-        lines.append(f"  peak in flight: {p['force_n']:.2f} N ({p['accel_m_s2']:.3f} m/s^2) at {p['time_s']:.2f} s, toward {p['points_to_deg']:.0f} deg")
-    lines.append(f"  {'phase':<22}{'from s':>8}{'to s':>8}{'peak N':>9}{'mean N':>9}{'toward':>8}{'>warn s':>9}{'>alarm s':>9}"
-                 + (f"{'err N':>9}" if s["truth"] else ""))
+        lines.append(
+            f"  peak in flight: {p['force_n']:.2f} N ({p['accel_m_s2']:.3f} m/s^2) at {p['time_s']:.2f} s, toward {p['points_to_deg']:.0f} deg"
+        )
+    lines.append(
+        f"  {'phase':<22}{'from s':>8}{'to s':>8}{'peak N':>9}{'mean N':>9}{'toward':>8}{'>warn s':>9}{'>alarm s':>9}"
+        + (f"{'err N':>9}" if s["truth"] else "")
+    )
     for ph in s["phases"]:
         name = f"{ph['mode']} {'flying' if ph['flying'] else 'ground'}"
         if "peak_force_n" in ph:
             truth = f"{ph['rms_error_n']:>9.3f}" if "rms_error_n" in ph else ""
-            lines.append(f"  {name:<22}{ph['start_s']:>8.1f}{ph['end_s']:>8.1f}{ph['peak_force_n']:>9.2f}{ph['mean_force_n']:>9.2f}"
-                         f"{ph['mean_force_points_to_deg']:>8.0f}{ph['time_above_warn_s']:>9.2f}{ph['time_above_alarm_s']:>9.2f}{truth}")
+            lines.append(
+                f"  {name:<22}{ph['start_s']:>8.1f}{ph['end_s']:>8.1f}{ph['peak_force_n']:>9.2f}{ph['mean_force_n']:>9.2f}"
+                f"{ph['mean_force_points_to_deg']:>8.0f}{ph['time_above_warn_s']:>9.2f}{ph['time_above_alarm_s']:>9.2f}{truth}"
+            )
         else:
             lines.append(f"  {name:<22}{ph['start_s']:>8.1f}{ph['end_s']:>8.1f}   (no valid samples)")
     lines += [f"  warning: {w}" for w in s["log_warnings"]]
@@ -111,15 +160,29 @@ def plot(result: ReplayResult, path: Path) -> Path:
         ax.plot(t, r.true_force_n[:, 1], "C1--", lw=0.8, label="F_y true")
     threshold_lines(ax, th.warn_force_n, th.alarm_force_n)
     # on the ground the estimate measures the ground's reaction: grey those stretches out
-    ax.fill_between(t, 0, 1, where=~r.flying, color="0.85", alpha=0.5, transform=ax.get_xaxis_transform(), label="not flying")
+    ax.fill_between(
+        t, 0, 1, where=~r.flying, color="0.85", alpha=0.5, transform=ax.get_xaxis_transform(), label="not flying"
+    )
     for level, color in ((1, "orange"), (2, "red")):
-        ax.fill_between(t, 0, 1, where=r.alarm_level == level, color=color, alpha=0.12, transform=ax.get_xaxis_transform())
+        ax.fill_between(
+            t, 0, 1, where=r.alarm_level == level, color=color, alpha=0.12, transform=ax.get_xaxis_transform()
+        )
     changes = [(t[0], r.mode[0])] + [c for c in r.flight.mode.changes() if t[0] < c[0] <= t[-1]]
     for i, (t_change, mode) in enumerate(changes):
         ax.axvline(t_change, color="0.4", lw=0.7, ls=":")
         # alternate the label height so close mode changes stay readable
-        ax.text(t_change, 0.98 - 0.05 * (i % 2), f" {mode}", transform=ax.get_xaxis_transform(), va="top", fontsize=8, color="0.3")
-    ax.secondary_yaxis("right", functions=(lambda f: f / r.mass_kg, lambda a: a * r.mass_kg)).set_ylabel("F / m (m/s^2)")
+        ax.text(
+            t_change,
+            0.98 - 0.05 * (i % 2),
+            f" {mode}",
+            transform=ax.get_xaxis_transform(),
+            va="top",
+            fontsize=8,
+            color="0.3",
+        )
+    ax.secondary_yaxis("right", functions=(lambda f: f / r.mass_kg, lambda a: a * r.mass_kg)).set_ylabel(
+        "F / m (m/s^2)"
+    )
     finite = r.force_n[np.isfinite(r.force_n)]
     span = max(th.alarm_force_n, float(np.abs(finite).max()) if finite.size else 0.0) * 1.15
     ax.set_ylim(-span, span)

@@ -17,7 +17,6 @@ from pathlib import Path
 
 import numpy as np
 
-
 MAX_SPEED_M_S = 150.0
 """Velocities beyond this are corrupt samples, not flight."""
 
@@ -66,17 +65,17 @@ class FlightLog:
     """Everything the replay needs from one log (SI, NED, rad)."""
 
     path: Path
-    format: str                          # "dataflash" | "tlog"
-    velocity: Channel                    # (vn, ve, vd) m/s
-    attitude: Channel                    # (roll, pitch, yaw) rad
-    thrust_ratio: Channel                # (T / (m g),) with the log's own hover throttle
-    mode: StepSignal                     # flight mode name
-    armed: StepSignal                    # bool
-    flying: StepSignal                   # bool, the autopilot's own land detector
+    format: str  # "dataflash" | "tlog"
+    velocity: Channel  # (vn, ve, vd) m/s
+    attitude: Channel  # (roll, pitch, yaw) rad
+    thrust_ratio: Channel  # (T / (m g),) with the log's own hover throttle
+    mode: StepSignal  # flight mode name
+    armed: StepSignal  # bool
+    flying: StepSignal  # bool, the autopilot's own land detector
     params: dict[str, float]
-    hover_throttle: float                # the hover throttle thrust_ratio is scaled with
+    hover_throttle: float  # the hover throttle thrust_ratio is scaled with
     warnings: list[str] = field(default_factory=list)
-    true_force: Channel | None = None    # (fx, fy) N NED, where a simulator logged its truth
+    true_force: Channel | None = None  # (fx, fy) N NED, where a simulator logged its truth
 
     @property
     def sources(self) -> dict[str, str]:
@@ -107,14 +106,20 @@ def clean_samples(time_s, values, lower: float, upper: float, max_jump_s: float)
     return t[keep], v[keep], int(t.size - keep.sum())
 
 
-def make_channel(time_s, values, source: str, lower: float, upper: float, max_jump_s: float, warnings: list[str]) -> Channel:
+def make_channel(
+    time_s, values, source: str, lower: float, upper: float, max_jump_s: float, warnings: list[str]
+) -> Channel:
     t, v, dropped = clean_samples(time_s, values, lower, upper, max_jump_s)
     if dropped:
-        warnings.append(f"{source}: dropped {dropped} of {dropped + t.size} samples (non-finite, out of range or out of time order)")
+        warnings.append(
+            f"{source}: dropped {dropped} of {dropped + t.size} samples (non-finite, out of range or out of time order)"
+        )
     return Channel(t, v, source)
 
 
-def resample(channel: Channel, grid_s: np.ndarray, max_gap_s: float, unwrap_columns: tuple[int, ...] = ()) -> tuple[np.ndarray, np.ndarray]:
+def resample(
+    channel: Channel, grid_s: np.ndarray, max_gap_s: float, unwrap_columns: tuple[int, ...] = ()
+) -> tuple[np.ndarray, np.ndarray]:
     """Linear interpolation onto ``grid_s``; returns (values (N, k), valid (N,)).
 
     Columns listed in ``unwrap_columns`` are angles, unwrapped before interpolating.
@@ -131,7 +136,9 @@ def resample(channel: Channel, grid_s: np.ndarray, max_gap_s: float, unwrap_colu
     return out, exact | (inside & (gap <= max_gap_s))
 
 
-def hover_throttle(path: Path, params: dict[str, float], replay_config, warnings: list[str], also: str = "") -> tuple[float, str]:
+def hover_throttle(
+    path: Path, params: dict[str, float], replay_config, warnings: list[str], also: str = ""
+) -> tuple[float, str]:
     """(hover throttle, where it came from): ``replay.hover_throttle`` when set, else
     the log's MOT_THST_HOVER, else, when the thrust scale is learned in flight (which
     corrects the starting value), ArduCopter's default; else :class:`LogError`.
@@ -143,7 +150,11 @@ def hover_throttle(path: Path, params: dict[str, float], replay_config, warnings
     missing = f"the log has no MOT_THST_HOVER parameter{also}"
     if replay_config.learn_thrust_scale:
         default = replay_config.param_defaults.mot_thst_hover
-        warnings.append(f"{missing}: starting from {default:g} (config replay.param_defaults.mot_thst_hover);"
-                        " the thrust scale learned in flight corrects it")
+        warnings.append(
+            f"{missing}: starting from {default:g} (config replay.param_defaults.mot_thst_hover);"
+            " the thrust scale learned in flight corrects it"
+        )
         return default, "MOT_THST_HOVER default"
-    raise LogError(f"{path}: no hover throttle: {missing} (set replay.hover_throttle, or replay.learn_thrust_scale: true)")
+    raise LogError(
+        f"{path}: no hover throttle: {missing} (set replay.hover_throttle, or replay.learn_thrust_scale: true)"
+    )

@@ -43,9 +43,14 @@ def _truth_error(r: ReplayResult, sel: np.ndarray) -> dict:
     err = np.hypot(*(r.force_n[scored] - r.true_force_n[scored]).T)
     true_mag = np.hypot(*r.true_force_n[scored].T)
     rms = float(np.sqrt(np.mean(err**2)))
-    return {"first_scored_s": _round(r.time_s[scored][0], 2), "scored_s": _round(np.count_nonzero(scored) / r.rate_hz, 2),
-            "mean_true_force_n": _round(true_mag.mean()), "rms_error_n": _round(rms), "max_error_n": _round(err.max()),
-            "rms_error_fraction": _round(rms / true_mag.mean()) if true_mag.mean() > 0 else None}
+    return {
+        "first_scored_s": _round(r.time_s[scored][0], 2),
+        "scored_s": _round(np.count_nonzero(scored) / r.rate_hz, 2),
+        "mean_true_force_n": _round(true_mag.mean()),
+        "rms_error_n": _round(rms),
+        "max_error_n": _round(err.max()),
+        "rms_error_fraction": _round(rms / true_mag.mean()) if true_mag.mean() > 0 else None,
+    }
 
 
 def summarize(result: ReplayResult) -> dict:
@@ -59,29 +64,42 @@ def summarize(result: ReplayResult) -> dict:
         sel = np.zeros(r.time_s.size, dtype=bool)
         sel[a:b] = True
         sel &= good
-        entry = {"mode": r.mode[a], "flying": bool(r.flying[a]), "start_s": _round(r.time_s[a], 2),
-                 "end_s": _round(r.time_s[b - 1] + dt, 2), "duration_s": _round((b - a) * dt, 2)}
+        entry = {
+            "mode": r.mode[a],
+            "flying": bool(r.flying[a]),
+            "start_s": _round(r.time_s[a], 2),
+            "end_s": _round(r.time_s[b - 1] + dt, 2),
+            "duration_s": _round((b - a) * dt, 2),
+        }
         if sel.any():
             i_peak = int(np.nanargmax(np.where(sel, mag, -np.inf)))
             mean_vec = r.force_n[sel].mean(axis=0)
-            entry.update({
-                "peak_force_n": _round(mag[i_peak]), "peak_accel_m_s2": _round(mag[i_peak] / r.mass_kg),
-                "peak_time_s": _round(r.time_s[i_peak], 2),
-                "mean_force_n": _round(mag[sel].mean()), "mean_accel_m_s2": _round(mag[sel].mean() / r.mass_kg),
-                "mean_force_ned_n": [_round(mean_vec[0]), _round(mean_vec[1])],
-                "mean_force_points_to_deg": _round(bearing_deg(*mean_vec), 1),
-                "time_above_warn_s": _round(np.count_nonzero(sel & (mag > th.warn_force_n)) * dt, 2),
-                "time_above_alarm_s": _round(np.count_nonzero(sel & (mag > th.alarm_force_n)) * dt, 2),
-            })
+            entry.update(
+                {
+                    "peak_force_n": _round(mag[i_peak]),
+                    "peak_accel_m_s2": _round(mag[i_peak] / r.mass_kg),
+                    "peak_time_s": _round(r.time_s[i_peak], 2),
+                    "mean_force_n": _round(mag[sel].mean()),
+                    "mean_accel_m_s2": _round(mag[sel].mean() / r.mass_kg),
+                    "mean_force_ned_n": [_round(mean_vec[0]), _round(mean_vec[1])],
+                    "mean_force_points_to_deg": _round(bearing_deg(*mean_vec), 1),
+                    "time_above_warn_s": _round(np.count_nonzero(sel & (mag > th.warn_force_n)) * dt, 2),
+                    "time_above_alarm_s": _round(np.count_nonzero(sel & (mag > th.alarm_force_n)) * dt, 2),
+                }
+            )
             if r.true_force_n is not None:
                 entry.update(_truth_error(r, sel & r.flying & r.settled))
         phases.append(entry)
 
     def level_report(level: AlarmLevel, force_n: float, hold_s: float) -> dict:
         fired = [e for e in r.events if e.level is level]
-        return {"force_n": _round(force_n), "accel_m_s2": _round(force_n / r.mass_kg), "hold_s": hold_s,
-                "fired_at_s": [_round(e.time_s, 2) for e in fired],
-                "flight_time_above_s": _round(np.count_nonzero(flying & (mag > force_n)) * dt, 2)}
+        return {
+            "force_n": _round(force_n),
+            "accel_m_s2": _round(force_n / r.mass_kg),
+            "hold_s": hold_s,
+            "fired_at_s": [_round(e.time_s, 2) for e in fired],
+            "flight_time_above_s": _round(np.count_nonzero(flying & (mag > force_n)) * dt, 2),
+        }
 
     truth = None
     if r.true_force_n is not None:
@@ -106,11 +124,20 @@ def summarize(result: ReplayResult) -> dict:
         "hover_throttle_logged": _round(r.flight.hover_throttle),
         "thrust_scale_median_flying": _round(k_flying),
         "hover_throttle_effective": _round(r.flight.hover_throttle / k_flying),
-        "peak_flying": None if peak is None else {
-            "force_n": _round(mag[peak]), "accel_m_s2": _round(mag[peak] / r.mass_kg), "time_s": _round(r.time_s[peak], 2),
-            "points_to_deg": _round(bearing_deg(*r.force_n[peak]), 1)},
-        "thresholds": {"scaling": th.scaling, "factor": _round(th.factor), "angle_max_deg": _round(th.angle_max_deg, 2),
-                       "capacity_n": _round(th.capacity_n)},
+        "peak_flying": None
+        if peak is None
+        else {
+            "force_n": _round(mag[peak]),
+            "accel_m_s2": _round(mag[peak] / r.mass_kg),
+            "time_s": _round(r.time_s[peak], 2),
+            "points_to_deg": _round(bearing_deg(*r.force_n[peak]), 1),
+        },
+        "thresholds": {
+            "scaling": th.scaling,
+            "factor": _round(th.factor),
+            "angle_max_deg": _round(th.angle_max_deg, 2),
+            "capacity_n": _round(th.capacity_n),
+        },
         "truth": truth,
         "warning": level_report(AlarmLevel.WARNING, th.warn_force_n, th.warn_hold_s),
         "alarm": level_report(AlarmLevel.ALARM, th.alarm_force_n, th.alarm_hold_s),

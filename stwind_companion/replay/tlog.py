@@ -33,13 +33,28 @@ from stwind_companion.control.thrust import ThrustMapping
 from stwind_companion.frames import GRAVITY_M_S2
 from stwind_companion.replay.capture import captured_output
 from stwind_companion.replay.motors import MOTOR_FUNCTIONS, MotorCurve, vfr_hud_throttle_out
-from stwind_companion.replay.series import MAX_SPEED_M_S, Channel, FlightLog, LogError, StepSignal, hover_throttle, make_channel
+from stwind_companion.replay.series import (
+    MAX_SPEED_M_S,
+    Channel,
+    FlightLog,
+    LogError,
+    StepSignal,
+    hover_throttle,
+    make_channel,
+)
 
 log = logging.getLogger(__name__)
 
 ML = mavutil.mavlink
 NOT_A_VEHICLE = (ML.MAV_TYPE_GCS, ML.MAV_TYPE_ONBOARD_CONTROLLER)
-TIMED = {"ATTITUDE", "LOCAL_POSITION_NED", "ATTITUDE_TARGET", "GLOBAL_POSITION_INT", "SERVO_OUTPUT_RAW", "NAMED_VALUE_FLOAT"}
+TIMED = {
+    "ATTITUDE",
+    "LOCAL_POSITION_NED",
+    "ATTITUDE_TARGET",
+    "GLOBAL_POSITION_INT",
+    "SERVO_OUTPUT_RAW",
+    "NAMED_VALUE_FLOAT",
+}
 WANTED = TIMED | {"HEARTBEAT", "VFR_HUD", "PARAM_VALUE", "EXTENDED_SYS_STATE"}
 THRUST_SOURCES = ("attitude_target", "servo_output_raw", "vfr_hud")
 TRUE_FORCE_NAMES = ("SIM_WF_N", "SIM_WF_E")
@@ -80,10 +95,19 @@ def read_records(path: Path) -> tuple[dict[str, list[tuple[float, object]]], lis
                 if kind not in WANTED:
                     continue
                 src = (msg.get_srcSystem(), msg.get_srcComponent())
-                if vehicle is None and kind == "HEARTBEAT" and msg.autopilot != ML.MAV_AUTOPILOT_INVALID and msg.type not in NOT_A_VEHICLE:
+                if (
+                    vehicle is None
+                    and kind == "HEARTBEAT"
+                    and msg.autopilot != ML.MAV_AUTOPILOT_INVALID
+                    and msg.type not in NOT_A_VEHICLE
+                ):
                     vehicle = src
                 if kind in TIMED:
-                    now_s[src] = frames.us_to_s(msg.time_usec) if kind == "SERVO_OUTPUT_RAW" else frames.ms_to_s(msg.time_boot_ms)
+                    now_s[src] = (
+                        frames.us_to_s(msg.time_usec)
+                        if kind == "SERVO_OUTPUT_RAW"
+                        else frames.ms_to_s(msg.time_boot_ms)
+                    )
                 stamp = now_s.get(src)
                 # before the source's first time stamp only its parameters are of use
                 if stamp is not None or kind == "PARAM_VALUE":
@@ -95,7 +119,9 @@ def read_records(path: Path) -> tuple[dict[str, list[tuple[float, object]]], lis
         # complete frame are the start of a record the file lost
         leftover = path.stat().st_size - last_end
         if leftover > 0:
-            warnings.append(f"the log ends inside a record ({leftover} bytes after the last complete message): truncated")
+            warnings.append(
+                f"the log ends inside a record ({leftover} bytes after the last complete message): truncated"
+            )
     if bad:
         warnings.append(f"skipped {bad} damaged MAVLink frames (bad checksum or framing)")
     if vehicle is None:
@@ -115,11 +141,23 @@ def flight_from_records(path: Path, records: dict[str, list], replay_config, war
     att = records.get("ATTITUDE", [])
     if not att:
         raise LogError(f"{path}: no attitude: the log has no ATTITUDE messages from the autopilot")
-    attitude = make_channel(_times(att), [[m.roll, m.pitch, m.yaw] for _, m in att], "ATTITUDE", -7.0, 7.0, jump, warnings)
+    attitude = make_channel(
+        _times(att), [[m.roll, m.pitch, m.yaw] for _, m in att], "ATTITUDE", -7.0, 7.0, jump, warnings
+    )
     lpn = records.get("LOCAL_POSITION_NED", [])
     if not lpn:
-        raise LogError(f"{path}: no velocity: the log has no LOCAL_POSITION_NED messages (sent once the EKF has a position)")
-    velocity = make_channel(_times(lpn), [[m.vx, m.vy, m.vz] for _, m in lpn], "LOCAL_POSITION_NED", -MAX_SPEED_M_S, MAX_SPEED_M_S, jump, warnings)
+        raise LogError(
+            f"{path}: no velocity: the log has no LOCAL_POSITION_NED messages (sent once the EKF has a position)"
+        )
+    velocity = make_channel(
+        _times(lpn),
+        [[m.vx, m.vy, m.vz] for _, m in lpn],
+        "LOCAL_POSITION_NED",
+        -MAX_SPEED_M_S,
+        MAX_SPEED_M_S,
+        jump,
+        warnings,
+    )
     hover, _ = hover_throttle(path, params, replay_config, warnings)
     thrust = _thrust(path, records, params, replay_config, attitude, hover, warnings)
     return FlightLog(
@@ -152,7 +190,9 @@ def _true_force(named_values, jump: float, warnings: list[str]) -> Channel | Non
             values.append((north[1], m.value))
     if not times:
         return None
-    return make_channel(np.array(times), np.array(values), f"NAMED_VALUE_FLOAT {north_name}/{east_name}", -1e4, 1e4, jump, warnings)
+    return make_channel(
+        np.array(times), np.array(values), f"NAMED_VALUE_FLOAT {north_name}/{east_name}", -1e4, 1e4, jump, warnings
+    )
 
 
 def _thrust(path, records, params, replay_config, attitude: Channel, hover: float, warnings) -> Channel:
@@ -160,7 +200,9 @@ def _thrust(path, records, params, replay_config, attitude: Channel, hover: floa
     names = THRUST_SOURCES if wanted == "auto" else (wanted,)
     present = [n for n in names if records.get(n.upper())]
     if not present:
-        raise LogError(f"{path}: no thrust: the log has no {' / '.join(n.upper() for n in names)} messages from the autopilot")
+        raise LogError(
+            f"{path}: no thrust: the log has no {' / '.join(n.upper() for n in names)} messages from the autopilot"
+        )
     name = present[0]
     recs = records[name.upper()]
     t = _times(recs)
@@ -174,9 +216,19 @@ def _thrust(path, records, params, replay_config, attitude: Channel, hover: floa
         roll = np.interp(t, attitude.time_s, attitude.values[:, 0])
         pitch = np.interp(t, attitude.time_s, attitude.values[:, 1])
         # throttle_in goes negative on the ground; the motors clamp it to 0..1
-        ratio = [mapping.from_normalized(min(1.0, max(0.0, m.thrust)), frames.tilt_angle(r, p), boost)
-                 for (_, m), r, p in zip(recs, roll, pitch)]
-        return make_channel(t, np.array(ratio)[:, None], "ATTITUDE_TARGET.thrust (boosted at the measured tilt)", 0.0, 20.0, jump, warnings)
+        ratio = [
+            mapping.from_normalized(min(1.0, max(0.0, m.thrust)), frames.tilt_angle(r, p), boost)
+            for (_, m), r, p in zip(recs, roll, pitch)
+        ]
+        return make_channel(
+            t,
+            np.array(ratio)[:, None],
+            "ATTITUDE_TARGET.thrust (boosted at the measured tilt)",
+            0.0,
+            20.0,
+            jump,
+            warnings,
+        )
     if name == "servo_output_raw":
         curve = MotorCurve(
             _param(params, "MOT_THST_EXPO", replay_config.param_defaults.mot_thst_expo, warnings),
@@ -188,7 +240,15 @@ def _thrust(path, records, params, replay_config, attitude: Channel, hover: floa
         outputs = _motor_outputs(params, replay_config.param_defaults.motor_count, warnings)
         pwm = np.array([[getattr(m, f"servo{n}_raw") for n in outputs] for _, m in recs], dtype=float)
         ratio = curve.thrust_from_pwm(pwm).mean(axis=1) / hover
-        return make_channel(t, ratio[:, None], f"SERVO_OUTPUT_RAW servo{outputs[0]}-{outputs[-1]} (MOT_THST_EXPO curve)", 0.0, 20.0, jump, warnings)
+        return make_channel(
+            t,
+            ratio[:, None],
+            f"SERVO_OUTPUT_RAW servo{outputs[0]}-{outputs[-1]} (MOT_THST_EXPO curve)",
+            0.0,
+            20.0,
+            jump,
+            warnings,
+        )
     throttle = np.array([m.throttle for _, m in recs], dtype=float)
     ratio = np.where(throttle > 0.0, vfr_hud_throttle_out(throttle), 0.0) / hover
     return make_channel(t, ratio[:, None], "VFR_HUD.throttle (1 % steps)", 0.0, 20.0, jump, warnings)
@@ -208,8 +268,10 @@ def _motor_outputs(params, default_count: int, warnings: list[str]) -> list[int]
     outputs = sorted(n for n in range(1, 17) if int(params.get(f"SERVO{n}_FUNCTION", -1)) in MOTOR_FUNCTIONS)
     if outputs:
         return outputs
-    warnings.append(f"no SERVOn_FUNCTION parameters in the log: assuming motors on servo1-{default_count}"
-                    " (config replay.param_defaults.motor_count)")
+    warnings.append(
+        f"no SERVOn_FUNCTION parameters in the log: assuming motors on servo1-{default_count}"
+        " (config replay.param_defaults.motor_count)"
+    )
     return list(range(1, default_count + 1))
 
 
@@ -222,7 +284,9 @@ def _mode(heartbeats) -> StepSignal:
 
 
 def _armed(heartbeats) -> StepSignal:
-    return StepSignal([t for t, _ in heartbeats], [bool(m.base_mode & ML.MAV_MODE_FLAG_SAFETY_ARMED) for _, m in heartbeats], False)
+    return StepSignal(
+        [t for t, _ in heartbeats], [bool(m.base_mode & ML.MAV_MODE_FLAG_SAFETY_ARMED) for _, m in heartbeats], False
+    )
 
 
 def _flying(records, warnings: list[str]) -> StepSignal:

@@ -51,7 +51,14 @@ from stwind_companion.app.runner import DEFAULT_HOVER_THROTTLE, POLL_S
 from stwind_companion.app.supervisor import CAPACITY_MARGIN
 from stwind_companion.config import THRUST_TO_WEIGHT_RANGE, ConfigError, load_config
 from stwind_companion.frames import GRAVITY_M_S2
-from stwind_companion.mavlink import CommandFailed, EngageRefused, LinkError, VehicleClock, VehicleLink, load_signing_key
+from stwind_companion.mavlink import (
+    CommandFailed,
+    EngageRefused,
+    LinkError,
+    VehicleClock,
+    VehicleLink,
+    load_signing_key,
+)
 from stwind_companion.mavlink.link import mavutil
 from stwind_companion.mavlink.vehicle import STREAMS, land_capacity_n
 
@@ -138,27 +145,47 @@ class _Traffic:
                 self.named_values.add(str(msg.name))
 
 
-def run_check(config_path=None, url: str | None = None, *, time_scale: float = 1.0,
-              heartbeat_timeout_s: float | None = None, rate_window_s: float | None = None) -> CheckReport:
+def run_check(
+    config_path=None,
+    url: str | None = None,
+    *,
+    time_scale: float = 1.0,
+    heartbeat_timeout_s: float | None = None,
+    rate_window_s: float | None = None,
+) -> CheckReport:
     """The whole preflight report (see the module docstring); never arms, never changes a mode."""
     report = CheckReport(url or "(mavlink.connect)")
     _environment(report)
     try:
         config = load_config(config_path)
     except ConfigError as exc:
-        report.add("config", FAIL, str(exc), "correct the file named in the message (every key is commented in "
-                   "config/default.yaml)")
+        report.add(
+            "config",
+            FAIL,
+            str(exc),
+            "correct the file named in the message (every key is commented in config/default.yaml)",
+        )
         return report
     report.url = url or config.mavlink.connect
     sources = " + ".join(config.source_files)
-    report.add("config", PASS, f"valid: {sources}; engage {config.supervisor.engage}, controller "
-               f"{config.controller.name}, mission {config.mission.name}")
+    report.add(
+        "config",
+        PASS,
+        f"valid: {sources}; engage {config.supervisor.engage}, controller "
+        f"{config.controller.name}, mission {config.mission.name}",
+    )
     _log_folder(report, config)
     if not _signing_key(report, config):
         return report
     traffic = _Traffic()
-    vehicle = _connect(report, config, report.url, VehicleClock(time_scale), traffic,
-                       heartbeat_timeout_s or config.service.check_heartbeat_timeout_s)
+    vehicle = _connect(
+        report,
+        config,
+        report.url,
+        VehicleClock(time_scale),
+        traffic,
+        heartbeat_timeout_s or config.service.check_heartbeat_timeout_s,
+    )
     if vehicle is None:
         return report
     try:
@@ -172,7 +199,9 @@ def run_check(config_path=None, url: str | None = None, *, time_scale: float = 1
         _profile(report, config, vehicle)
         _angle_max(report, config, vehicle)
         s = vehicle.decoder.status
-        report.add("vehicle", INFO, f"{s.mode}, {'ARMED' if s.armed else 'disarmed'} (check never arms or changes modes)")
+        report.add(
+            "vehicle", INFO, f"{s.mode}, {'ARMED' if s.armed else 'disarmed'} (check never arms or changes modes)"
+        )
     finally:
         vehicle.close()
     return report
@@ -194,8 +223,12 @@ def _environment(report: CheckReport) -> None:
     elif sys.version_info[:2] >= (int(match[1]), int(match[2])):
         report.add("interpreter", PASS, f"{where}, needs {needed.strip()}")
     else:
-        report.add("interpreter", FAIL, f"{where}, needs {needed.strip()}",
-                   "install Python 3.11 (e.g. `uv python install 3.11`) and a venv with it (README)")
+        report.add(
+            "interpreter",
+            FAIL,
+            f"{where}, needs {needed.strip()}",
+            "install Python 3.11 (e.g. `uv python install 3.11`) and a venv with it (README)",
+        )
     versions = []
     for name in LIBRARIES:
         try:
@@ -214,9 +247,13 @@ def _log_folder(report: CheckReport, config) -> None:
             probe.flush()
         free_gb = shutil.disk_usage(folder).free / 1e9
     except OSError as exc:
-        report.add("log folder", FAIL, f"{folder}: cannot write: {exc.strerror or exc}",
-                   f"create it for the service user (`sudo install -d -o stwind -g stwind {folder}`; the unit's "
-                   "LogsDirectory= makes /var/log/stwind-companion), or set logging.log_dir")
+        report.add(
+            "log folder",
+            FAIL,
+            f"{folder}: cannot write: {exc.strerror or exc}",
+            f"create it for the service user (`sudo install -d -o stwind -g stwind {folder}`; the unit's "
+            "LogsDirectory= makes /var/log/stwind-companion), or set logging.log_dir",
+        )
         return
     report.add("log folder", PASS, f"{folder} writable, {free_gb:.1f} GB free")
 
@@ -226,7 +263,7 @@ def _split_fix(message: str) -> tuple[str, str | None]:
     match = re.search(r"[;.]?\s*\b[Ff]ix:\s*", message)
     if match is None:
         return message, None
-    return message[:match.start()], message[match.end():]
+    return message[: match.start()], message[match.end() :]
 
 
 def _signing_key(report: CheckReport, config) -> bool:
@@ -238,8 +275,13 @@ def _signing_key(report: CheckReport, config) -> bool:
         load_signing_key(path)
     except LinkError as exc:
         text, fix = _split_fix(str(exc))
-        report.add("signing key", FAIL, text, (fix + "; " if fix else "") + "the service user (stwind) must own "
-                   "it; it holds the 32-byte key, raw or as 64 hex digits")
+        report.add(
+            "signing key",
+            FAIL,
+            text,
+            (fix + "; " if fix else "") + "the service user (stwind) must own "
+            "it; it holds the 32-byte key, raw or as 64 hex digits",
+        )
         return False
     report.add("signing key", PASS, f"{path}: 32-byte key, readable by its owner only")
     return True
@@ -252,8 +294,13 @@ def _connect(report: CheckReport, config, url: str, clock: VehicleClock, traffic
     try:
         vehicle = VehicleLink.open(config, url, clock=clock)
     except LinkError as exc:
-        report.add("link", FAIL, str(exc), "check --connect (e.g. udpin:127.0.0.1:14550); a running "
-                   "stwind-companion service holds that port: `sudo systemctl stop stwind-companion` first")
+        report.add(
+            "link",
+            FAIL,
+            str(exc),
+            "check --connect (e.g. udpin:127.0.0.1:14550); a running "
+            "stwind-companion service holds that port: `sudo systemctl stop stwind-companion` first",
+        )
         return None
     vehicle.message_hooks.append(traffic)
     try:
@@ -263,40 +310,64 @@ def _connect(report: CheckReport, config, url: str, clock: VehicleClock, traffic
         failure = exc
     signs_unanswered = traffic.signed > 0 and not config.mavlink.signing_key_file
     if signs_unanswered:
-        report.add("signing", FAIL, f"the autopilot signs its messages ({traffic.signed} of {traffic.total}) but "
-                   "mavlink.signing_key_file is empty: it drops unsigned commands",
-                   "put the key it was given (SETUP_SIGNING) in a file owned by stwind, mode 600, and set "
-                   "mavlink.signing_key_file")
+        report.add(
+            "signing",
+            FAIL,
+            f"the autopilot signs its messages ({traffic.signed} of {traffic.total}) but "
+            "mavlink.signing_key_file is empty: it drops unsigned commands",
+            "put the key it was given (SETUP_SIGNING) in a file owned by stwind, mode 600, and set "
+            "mavlink.signing_key_file",
+        )
     elif failure is not None:
-        report.add("heartbeat", FAIL, str(failure), "the autopilot must send MAVLink to this URL: on Navio2 "
-                   "`-C udp:127.0.0.1:14550` in /etc/default/arducopter (not -A: SERIAL0 takes unsigned "
-                   "commands); its MAV_SYSID (SYSID_THISMAV before 4.7) = mavlink.target_system")
+        report.add(
+            "heartbeat",
+            FAIL,
+            str(failure),
+            "the autopilot must send MAVLink to this URL: on Navio2 "
+            "`-C udp:127.0.0.1:14550` in /etc/default/arducopter (not -A: SERIAL0 takes unsigned "
+            "commands); its MAV_SYSID (SYSID_THISMAV before 4.7) = mavlink.target_system",
+        )
     if signs_unanswered or failure is not None:
         vehicle.close()
         return None
     s = vehicle.decoder.status
     mav_type = mavutil.mavlink.enums["MAV_TYPE"].get(s.mav_type)
     state = mavutil.mavlink.enums["MAV_STATE"].get(s.system_status)
-    report.add("heartbeat", PASS, f"sysid {vehicle.link.target_system} (mavlink.target_system): ArduPilot "
-               f"{mav_type.name if mav_type else s.mav_type}, {s.mode}, {'armed' if s.armed else 'disarmed'}, "
-               f"{state.name if state else s.system_status}")
+    report.add(
+        "heartbeat",
+        PASS,
+        f"sysid {vehicle.link.target_system} (mavlink.target_system): ArduPilot "
+        f"{mav_type.name if mav_type else s.mav_type}, {s.mode}, {'armed' if s.armed else 'disarmed'}, "
+        f"{state.name if state else s.system_status}",
+    )
     return vehicle
 
 
 def _protocol(report: CheckReport, config, vehicle, t: _Traffic) -> None:
     if t.mavlink1:
-        report.add("MAVLink version", FAIL, f"{t.mavlink1} of {t.total} autopilot messages are MAVLink 1",
-                   "set SERIALn_PROTOCOL = 2 (MAVLink 2) for the companion's port")
+        report.add(
+            "MAVLink version",
+            FAIL,
+            f"{t.mavlink1} of {t.total} autopilot messages are MAVLink 1",
+            "set SERIALn_PROTOCOL = 2 (MAVLink 2) for the companion's port",
+        )
     else:
         report.add("MAVLink version", PASS, f"MAVLink 2 ({t.total} messages)")
     signing = vehicle.link.conn.mav.signing
     if config.mavlink.signing_key_file:
         if signing.goodsig_count > 0:
-            report.add("signing", PASS, f"signed with our key: {signing.goodsig_count} good signatures, "
-                       f"{signing.badsig_count} bad")
+            report.add(
+                "signing",
+                PASS,
+                f"signed with our key: {signing.goodsig_count} good signatures, {signing.badsig_count} bad",
+            )
         else:
-            report.add("signing", FAIL, "a key is configured but no message carried a good signature",
-                       "give the autopilot the same key (SETUP_SIGNING, e.g. MAVProxy `signing setup KEY`)")
+            report.add(
+                "signing",
+                FAIL,
+                "a key is configured but no message carried a good signature",
+                "give the autopilot the same key (SETUP_SIGNING, e.g. MAVProxy `signing setup KEY`)",
+            )
     else:  # an autopilot that signs was refused in _connect
         report.add("signing", PASS, "unsigned on both sides (signing optional; mavlink.signing_key_file empty)")
 
@@ -321,9 +392,13 @@ def _rates(report: CheckReport, config, vehicle, t: _Traffic, window_s: float) -
             elapsed = now - start
     t.counting = False
     if elapsed <= 0.0:
-        report.add("message rates", FAIL, "no timestamped telemetry (time_boot_ms) arrived",
-                   "check the autopilot's stream set-up; SET_MESSAGE_INTERVAL results: "
-                   + ", ".join(f"{k} {v}" for k, v in setup.interval_result.items()))
+        report.add(
+            "message rates",
+            FAIL,
+            "no timestamped telemetry (time_boot_ms) arrived",
+            "check the autopilot's stream set-up; SET_MESSAGE_INTERVAL results: "
+            + ", ".join(f"{k} {v}" for k, v in setup.interval_result.items()),
+        )
         return
     optional = []
     for key, (name, _, _, required) in STREAMS.items():
@@ -346,10 +421,14 @@ def _rates(report: CheckReport, config, vehicle, t: _Traffic, window_s: float) -
 
 def _rate_fix(name: str) -> str:
     if name == "LOCAL_POSITION_NED":
-        return ("ArduCopter sends it only once the EKF has a position (see EKF); else lower "
-                "mavlink.streams.*, use a faster link, or zero the SRn_*/MAVn_* stream-rate parameters")
-    return ("a slow link (57600 baud carries ~5.7 kB/s: use 921600) or stream-rate parameters SRn_* / MAVn_* "
-            "overriding the request (set them to 0); or lower mavlink.streams.*")
+        return (
+            "ArduCopter sends it only once the EKF has a position (see EKF); else lower "
+            "mavlink.streams.*, use a faster link, or zero the SRn_*/MAVn_* stream-rate parameters"
+        )
+    return (
+        "a slow link (57600 baud carries ~5.7 kB/s: use 921600) or stream-rate parameters SRn_* / MAVn_* "
+        "overriding the request (set them to 0); or lower mavlink.streams.*"
+    )
 
 
 def _flag_names(flags: int) -> str:
@@ -373,16 +452,24 @@ def _ekf(report: CheckReport, config, vehicle, traffic: _Traffic) -> None:
         problems.append(f"missing {_flag_names(required & ~flags)}")
     if flags & EKF_BAD_FLAGS:
         problems.append(f"bad {_flag_names(flags & EKF_BAD_FLAGS)}")
-    variances = {"velocity": ekf.velocity_variance, "horizontal position": ekf.pos_horiz_variance,
-                 "vertical position": ekf.pos_vert_variance, "compass": ekf.compass_variance}
+    variances = {
+        "velocity": ekf.velocity_variance,
+        "horizontal position": ekf.pos_horiz_variance,
+        "vertical position": ekf.pos_vert_variance,
+        "compass": ekf.compass_variance,
+    }
     high = [f"{k} {v:.2f}" for k, v in variances.items() if not v < thresh]
     if high:
         problems.append(f"variance {', '.join(high)} not below FS_EKF_THRESH {thresh:g}")
     text = f"flags 0x{flags:x} ({_flag_names(flags)})"
     if problems:
-        report.add("EKF", FAIL, f"{text}: {'; '.join(problems)}",
-                   "wait for a 3D GPS fix and 'EKF3 IMU0 is using GPS' (outdoors, ~1 min after boot), check the "
-                   "compass and vibration; then re-run check")
+        report.add(
+            "EKF",
+            FAIL,
+            f"{text}: {'; '.join(problems)}",
+            "wait for a 3D GPS fix and 'EKF3 IMU0 is using GPS' (outdoors, ~1 min after boot), check the "
+            "compass and vibration; then re-run check",
+        )
     else:
         report.add("EKF", PASS, f"{text}, variances below FS_EKF_THRESH {thresh:g}")
 
@@ -420,17 +507,27 @@ def _latency(report: CheckReport, config, vehicle) -> None:
             vehicle.probe_latency()
             start = now
     if lat.median_s is None:
-        report.add("loop latency", FAIL, "no TIMESYNC answer from the autopilot",
-                   "the autopilot must answer TIMESYNC (ArduPilot does on every MAVLink output)")
+        report.add(
+            "loop latency",
+            FAIL,
+            "no TIMESYNC answer from the autopilot",
+            "the autopilot must answer TIMESYNC (ArduPilot does on every MAVLink output)",
+        )
         return
-    text = (f"{lat.median_s * 1000:.0f} ms (median of {len(lat.samples)} TIMESYNC probes: telemetry stamp to the "
-            f"autopilot having our message, vehicle time), limit link.latency_max_s {limit * 1000:.0f} ms")
+    text = (
+        f"{lat.median_s * 1000:.0f} ms (median of {len(lat.samples)} TIMESYNC probes: telemetry stamp to the "
+        f"autopilot having our message, vehicle time), limit link.latency_max_s {limit * 1000:.0f} ms"
+    )
     if lat.median_s <= limit:
         report.add("loop latency", PASS, text)
     else:
-        report.add("loop latency", FAIL, text + ": the laws would limit-cycle, `run` will not engage",
-                   "use a faster link to the autopilot (a UART at 921600 or UDP on the companion itself, not a "
-                   "radio), or compensate it (controller.latency_compensation: measured) and raise link.latency_max_s")
+        report.add(
+            "loop latency",
+            FAIL,
+            text + ": the laws would limit-cycle, `run` will not engage",
+            "use a faster link to the autopilot (a UART at 921600 or UDP on the companion itself, not a "
+            "radio), or compensate it (controller.latency_compensation: measured) and raise link.latency_max_s",
+        )
 
 
 RECOMMENDED_GUID_TIMEOUT_S = 0.5
@@ -450,13 +547,17 @@ def _guid_timeout(report: CheckReport, config, vehicle) -> None:
         report.add("GUID_TIMEOUT", FAIL, "not readable", "Copter 4.1 or newer is needed")
         return
     held = max(value, 0.1)  # ModeGuided::get_timeout_ms(): at least 0.1 s
-    text = (f"{value:g} s: after a link loss the vehicle flies the last target {held:g} s, then levels and holds "
-            f"altitude (drift while held: up to {hold_drift_m(config, held):.1f} m at the {config.limits.angle_max_deg:g} "
-            f"deg tilt limit); the companion resumes bumplessly within link.resume_s {config.link.resume_s:g} s, "
-            "else lands")
+    text = (
+        f"{value:g} s: after a link loss the vehicle flies the last target {held:g} s, then levels and holds "
+        f"altitude (drift while held: up to {hold_drift_m(config, held):.1f} m at the {config.limits.angle_max_deg:g} "
+        f"deg tilt limit); the companion resumes bumplessly within link.resume_s {config.link.resume_s:g} s, "
+        "else lands"
+    )
     if held > RECOMMENDED_GUID_TIMEOUT_S * 2.0:
-        text += (f"; recommended {RECOMMENDED_GUID_TIMEOUT_S:g} s (drift up to "
-                 f"{hold_drift_m(config, RECOMMENDED_GUID_TIMEOUT_S):.1f} m): param set GUID_TIMEOUT {RECOMMENDED_GUID_TIMEOUT_S:g}")
+        text += (
+            f"; recommended {RECOMMENDED_GUID_TIMEOUT_S:g} s (drift up to "
+            f"{hold_drift_m(config, RECOMMENDED_GUID_TIMEOUT_S):.1f} m): param set GUID_TIMEOUT {RECOMMENDED_GUID_TIMEOUT_S:g}"
+        )
     report.add("GUID_TIMEOUT", PASS, text)
 
 
@@ -470,15 +571,21 @@ def _watchdog(report: CheckReport, vehicle) -> None:
     then the wind's."""
     timeout_s, mode = vehicle.probe_param("STW_WD_TMO"), vehicle.probe_param("STW_WD_MODE")
     if timeout_s is None or mode is None:
-        report.add("companion watchdog", INFO,
-                   "not installed: after a link loss the vehicle flies the last target for GUID_TIMEOUT, then levels "
-                   "and drifts with its speed and the wind (7.6 m in a 5 s cut in a 5 m/s wind, 3 kg frame)",
-                   f"copy {WATCHDOG_SCRIPT} to APM/scripts/ on the autopilot and set SCR_ENABLE 1 (reboot): it "
-                   "brakes 0.3 s after the last setpoint (1.75 m in the same cut)")
+        report.add(
+            "companion watchdog",
+            INFO,
+            "not installed: after a link loss the vehicle flies the last target for GUID_TIMEOUT, then levels "
+            "and drifts with its speed and the wind (7.6 m in a 5 s cut in a 5 m/s wind, 3 kg frame)",
+            f"copy {WATCHDOG_SCRIPT} to APM/scripts/ on the autopilot and set SCR_ENABLE 1 (reboot): it "
+            "brakes 0.3 s after the last setpoint (1.75 m in the same cut)",
+        )
         return
-    report.add("companion watchdog", PASS,
-               f"installed: mode {int(mode)} (17 = BRAKE) {timeout_s:.2g} s after the last setpoint in GUIDED; "
-               "the companion lands when the link is back")
+    report.add(
+        "companion watchdog",
+        PASS,
+        f"installed: mode {int(mode)} (17 = BRAKE) {timeout_s:.2g} s after the last setpoint in GUIDED; "
+        "the companion lands when the link is back",
+    )
 
 
 MOTOR_PARAMS = ("MOT_THST_HOVER", "MOT_HOVER_LEARN", "MOT_THST_EXPO", "MOT_SPIN_ARM", "MOT_SPIN_MIN", "MOT_SPIN_MAX")
@@ -491,23 +598,34 @@ def _profile(report: CheckReport, config, vehicle) -> None:
     values = {name: vehicle.try_read_param(name) for name in MOTOR_PARAMS}
     shown = ", ".join(f"{n} {v:g}" for n, v in values.items() if v is not None) or "none readable"
     v, lim = config.vehicle, config.limits
-    text = (f"mass {v.mass_kg:g} kg, thrust limits {lim.thrust_min_n:.1f}-{lim.thrust_max_n:.1f} N "
-            f"(vehicle.thrust_to_weight {v.thrust_to_weight:.2f}); autopilot: {shown}")
+    text = (
+        f"mass {v.mass_kg:g} kg, thrust limits {lim.thrust_min_n:.1f}-{lim.thrust_max_n:.1f} N "
+        f"(vehicle.thrust_to_weight {v.thrust_to_weight:.2f}); autopilot: {shown}"
+    )
     hover = values["MOT_THST_HOVER"]
     if hover is None or not 0.0 < hover < 1.0:
-        report.add("vehicle profile", INFO, text + "; no hover throttle: the thrust scale is learned from "
-                   f"{DEFAULT_HOVER_THROTTLE:g} in flight")
+        report.add(
+            "vehicle profile",
+            INFO,
+            text + f"; no hover throttle: the thrust scale is learned from {DEFAULT_HOVER_THROTTLE:g} in flight",
+        )
         return
     twr = 1.0 / hover  # the mixer's thrust is linear in the throttle (MOT_THST_EXPO linearizes the motors)
     text += f"; MOT_THST_HOVER implies thrust-to-weight {twr:.2f} (max thrust {twr * v.weight_n:.1f} N)"
     if twr < MIN_THRUST_TO_WEIGHT:
-        report.add("vehicle profile", FAIL, text + f" < {MIN_THRUST_TO_WEIGHT:g}: too little thrust to climb or lean "
-                   "into wind", f"check vehicle.mass_kg ({v.mass_kg:g} kg) is the take-off mass; if it is, the vehicle "
-                   f"is overloaded (or MOT_THST_HOVER is wrong: learn it with MOT_HOVER_LEARN 2 in a hover)")
+        report.add(
+            "vehicle profile",
+            FAIL,
+            text + f" < {MIN_THRUST_TO_WEIGHT:g}: too little thrust to climb or lean into wind",
+            f"check vehicle.mass_kg ({v.mass_kg:g} kg) is the take-off mass; if it is, the vehicle "
+            f"is overloaded (or MOT_THST_HOVER is wrong: learn it with MOT_HOVER_LEARN 2 in a hover)",
+        )
         return
     if lim.thrust_max_n > twr * v.weight_n:
-        text += (f"; limits.thrust_max {lim.thrust_max_n:.1f} N is above it (the autopilot caps the throttle at 1: "
-                 f"vehicle.thrust_to_weight {twr:.2f} would match)")
+        text += (
+            f"; limits.thrust_max {lim.thrust_max_n:.1f} N is above it (the autopilot caps the throttle at 1: "
+            f"vehicle.thrust_to_weight {twr:.2f} would match)"
+        )
     report.add("vehicle profile", PASS, text)
 
 
@@ -520,27 +638,42 @@ def _angle_max(report: CheckReport, config, vehicle) -> None:
     alarm = WindAlarm.from_config(config, angle).alarm_force_n
     capacity = land_capacity_n(mass, angle)
     own = land_capacity_n(mass, config.limits.angle_max_rad)
-    how = (f"alarm.alarm_fraction {config.alarm.alarm_fraction:g}" if config.alarm.relative
-           else f"alarm.alarm_force_n {alarm:g} N")
-    text = (f"{math.degrees(angle):.0f} deg: LAND holds {capacity:.1f} N (m g tan ANGLE_MAX, m {mass:g} kg); "
-            f"wind alarm at {alarm:.2f} N = {alarm / capacity * 100:.0f} % of it ({how})")
+    how = (
+        f"alarm.alarm_fraction {config.alarm.alarm_fraction:g}"
+        if config.alarm.relative
+        else f"alarm.alarm_force_n {alarm:g} N"
+    )
+    text = (
+        f"{math.degrees(angle):.0f} deg: LAND holds {capacity:.1f} N (m g tan ANGLE_MAX, m {mass:g} kg); "
+        f"wind alarm at {alarm:.2f} N = {alarm / capacity * 100:.0f} % of it ({how})"
+    )
     if alarm > CAPACITY_MARGIN * capacity:
         if config.alarm.relative:
             fix = f"set alarm.alarm_fraction to {CAPACITY_MARGIN:g} or less (and alarm.warn_fraction below it)"
         else:
             needed = math.degrees(math.atan(alarm / (CAPACITY_MARGIN * mass * GRAVITY_M_S2)))
-            fix = (f"raise ANGLE_MAX to {math.ceil(needed)} deg or more if the vehicle has the thrust (ANGLE_MAX "
-                   f"{math.ceil(needed) * 100} cdeg; ATC_ANGLE_MAX on 4.7), or lower alarm.alarm_force_n to "
-                   f"{CAPACITY_MARGIN * capacity:.1f} N, or remove alarm.warn_force_n / alarm.alarm_force_n to "
-                   "use fractions of this capacity")
-        report.add("ANGLE_MAX", FAIL, text + f" (> {CAPACITY_MARGIN * 100:.0f} %): after the alarm, LAND may not hold "
-                   "against that wind", fix)
+            fix = (
+                f"raise ANGLE_MAX to {math.ceil(needed)} deg or more if the vehicle has the thrust (ANGLE_MAX "
+                f"{math.ceil(needed) * 100} cdeg; ATC_ANGLE_MAX on 4.7), or lower alarm.alarm_force_n to "
+                f"{CAPACITY_MARGIN * capacity:.1f} N, or remove alarm.warn_force_n / alarm.alarm_force_n to "
+                "use fractions of this capacity"
+            )
+        report.add(
+            "ANGLE_MAX",
+            FAIL,
+            text + f" (> {CAPACITY_MARGIN * 100:.0f} %): after the alarm, LAND may not hold against that wind",
+            fix,
+        )
         return
     if alarm > own:
-        report.add("ANGLE_MAX", FAIL, text + f", above the {own:.1f} N the companion itself holds at limits.angle_max_deg "
-                   f"{config.limits.angle_max_deg:g}: the track is lost before the alarm",
-                   f"raise limits.angle_max_deg to {math.ceil(math.degrees(math.atan(alarm / (mass * GRAVITY_M_S2))))} "
-                   "deg or more, or lower the alarm level")
+        report.add(
+            "ANGLE_MAX",
+            FAIL,
+            text + f", above the {own:.1f} N the companion itself holds at limits.angle_max_deg "
+            f"{config.limits.angle_max_deg:g}: the track is lost before the alarm",
+            f"raise limits.angle_max_deg to {math.ceil(math.degrees(math.atan(alarm / (mass * GRAVITY_M_S2))))} "
+            "deg or more, or lower the alarm level",
+        )
         return
     report.add("ANGLE_MAX", PASS, text)
 

@@ -50,8 +50,13 @@ SERVICE_MODES = {"LAND": MODE_LAND, "BRAKE": 17, "LOITER": 5}
 MAV_STATE_ACTIVE = 4
 """HEARTBEAT.system_status: ACTIVE (4, flying), CRITICAL (5), EMERGENCY (6) are in the air."""
 
-IN_CONTROL_STATES = (FlightState.ENGAGING, FlightState.TAKEOFF, FlightState.TRACKING, FlightState.LANDING,
-                     FlightState.LINK_LOST)
+IN_CONTROL_STATES = (
+    FlightState.ENGAGING,
+    FlightState.TAKEOFF,
+    FlightState.TRACKING,
+    FlightState.LANDING,
+    FlightState.LINK_LOST,
+)
 """Supervisor states in which the companion (not the pilot) is responsible for the vehicle."""
 
 STOP_SIGNALS = (signal.SIGTERM, signal.SIGINT)
@@ -66,11 +71,11 @@ class StopRequest:
     """A stop in progress: which mode must show in a heartbeat newer than ``beats_at``."""
 
     reason: str
-    mode: int | None          # None: the companion was not in control, nothing to request
+    mode: int | None  # None: the companion was not in control, nothing to request
     beats_at: int = 0
-    deadline: float = 0.0     # VehicleClock time
+    deadline: float = 0.0  # VehicleClock time
     tx: Transaction | None = None  # our own mode request (None: the supervisor's LAND)
-    fell_back: bool = False   # the exit mode was refused and LAND requested instead
+    fell_back: bool = False  # the exit mode was refused and LAND requested instead
     confirmed: bool = False
     finished: bool = False
 
@@ -156,8 +161,11 @@ class ServiceRun:
             return False
         self._update_stop()
         if self.stop.finished:
-            result = "nothing to hand over" if self.stop.mode is None else (
-                f"{mode_name(self.stop.mode)} {'confirmed' if self.stop.confirmed else 'NOT confirmed'}")
+            result = (
+                "nothing to hand over"
+                if self.stop.mode is None
+                else (f"{mode_name(self.stop.mode)} {'confirmed' if self.stop.confirmed else 'NOT confirmed'}")
+            )
             self.flight.supervisor.abort(f"service stopped ({self.stop.reason}): {result}")
         return self.stop.finished
 
@@ -226,8 +234,10 @@ class ServiceRun:
         elif vehicle.now() >= stop.deadline:
             stop.finished = True
             shown = status.mode if status is not None else "no heartbeat"
-            text = (f"STW {mode_name(stop.mode)} NOT confirmed within {self.settings.exit_confirm_timeout_s:g} s "
-                    f"(vehicle in {shown}): exiting; take over manually")
+            text = (
+                f"STW {mode_name(stop.mode)} NOT confirmed within {self.settings.exit_confirm_timeout_s:g} s "
+                f"(vehicle in {shown}): exiting; take over manually"
+            )
             log.critical("%s", text)
             vehicle.send_statustext("CRITICAL", text)
 

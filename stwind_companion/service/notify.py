@@ -23,7 +23,7 @@ import logging
 import os
 import socket
 import time
-from typing import Callable, Mapping
+from collections.abc import Callable, Mapping
 
 log = logging.getLogger(__name__)
 
@@ -123,8 +123,9 @@ def _socket_address(value: str) -> str | bytes | None:
         return b"\0" + value[1:].encode()
     if value.startswith("/"):
         return value
-    log.warning("NOTIFY_SOCKET %r is neither a path nor an abstract @name (vsock is not supported): notifications off",
-                value)
+    log.warning(
+        "NOTIFY_SOCKET %r is neither a path nor an abstract @name (vsock is not supported): notifications off", value
+    )
     return None
 
 

@@ -35,7 +35,9 @@ def register(sub) -> None:
     p.add_argument("--scenario", required=True, choices=sorted(SCENARIOS))
     p.add_argument("--wind", type=float, default=None, help="wind force in N (scenario default if omitted)")
     p.add_argument("--controllers", default=",".join(CONTROLLER_NAMES), help="comma-separated controller names")
-    p.add_argument("--noise", action=argparse.BooleanOptionalAction, default=None, help="sensor noise (scenario default)")
+    p.add_argument(
+        "--noise", action=argparse.BooleanOptionalAction, default=None, help="sensor noise (scenario default)"
+    )
     p.add_argument("--seed", type=int, default=None, help="noise/turbulence seed (the simulator config's sim.seed)")
     p.add_argument("--duration", type=float, default=None, help="override the scenario duration (s)")
     p.add_argument("--config", default=None, help="the companion's config over config/default.yaml")
@@ -47,8 +49,12 @@ def register(sub) -> None:
 
 def add_plant_arguments(p) -> None:
     """``--vehicle`` and ``--sitl-config``: the simulated vehicle (shared by ``sim`` and ``demo``)."""
-    p.add_argument("--vehicle", default=DEFAULT_VEHICLE, metavar="PRESET|FILE",
-                   help=f"simulated vehicle: a preset of config/vehicles/ or a file (default {DEFAULT_VEHICLE})")
+    p.add_argument(
+        "--vehicle",
+        default=DEFAULT_VEHICLE,
+        metavar="PRESET|FILE",
+        help=f"simulated vehicle: a preset of config/vehicles/ or a file (default {DEFAULT_VEHICLE})",
+    )
     p.add_argument("--sitl-config", default=None, metavar="FILE", help="the simulator's config over the vehicle preset")
 
 
@@ -58,7 +64,9 @@ def parse_controllers(text: str) -> list[str]:
     if unknown or not names:
         from stwind_companion.cli import CommandError
 
-        raise CommandError(f"unknown controller(s) {', '.join(unknown) or '(none)'}; known: {', '.join(CONTROLLER_NAMES)}")
+        raise CommandError(
+            f"unknown controller(s) {', '.join(unknown) or '(none)'}; known: {', '.join(CONTROLLER_NAMES)}"
+        )
     return names
 
 
@@ -71,18 +79,39 @@ def main(args) -> int:
     noise = scenario.noise_default if args.noise is None else args.noise
     runs, results = [], {}
     for i, name in enumerate(names, 1):
-        log.info("[%d/%d] %s: %s, wind %.2f N, noise %s", i, len(names), scenario.name, name, wind, "on" if noise else "off")
-        run = run_scenario(config, scenario, name, wind_n=wind, noise=noise, seed=args.seed, duration_s=args.duration,
-                           plant_config=plant)
+        log.info(
+            "[%d/%d] %s: %s, wind %.2f N, noise %s", i, len(names), scenario.name, name, wind, "on" if noise else "off"
+        )
+        run = run_scenario(
+            config,
+            scenario,
+            name,
+            wind_n=wind,
+            noise=noise,
+            seed=args.seed,
+            duration_s=args.duration,
+            plant_config=plant,
+        )
         runs.append(run)
         results[name] = compute_metrics(run, run.alarm_levels_n[1], has_observer=name.endswith("observer")).to_dict()
     seed = args.seed if args.seed is not None else plant.sim.seed
-    out = {"scenario": scenario.name, "wind_n": wind, "noise": noise, "seed": seed, "alarm_levels_n": runs[0].alarm_levels_n,
-           "results": results}
+    out = {
+        "scenario": scenario.name,
+        "wind_n": wind,
+        "noise": noise,
+        "seed": seed,
+        "alarm_levels_n": runs[0].alarm_levels_n,
+        "results": results,
+    }
     if args.plot:
         from stwind_companion.simulation.plotting import plot_runs
 
-        path = plot_runs(runs, args.plot, f"{scenario.name}, wind {wind:g} N, noise {'on' if noise else 'off'}", runs[0].alarm_levels_n)
+        path = plot_runs(
+            runs,
+            args.plot,
+            f"{scenario.name}, wind {wind:g} N, noise {'on' if noise else 'off'}",
+            runs[0].alarm_levels_n,
+        )
         out["plot"] = str(path)
     if args.json:
         json.dump(out, sys.stdout, indent=2)

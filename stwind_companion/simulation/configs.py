@@ -52,9 +52,16 @@ def default_plant():
 def check_pair(config, plant) -> None:
     """The companion's and the simulator's configs fit together (raises :class:`ConfigError`)."""
     if plant.sim.physics_rate_hz < config.controller.rate_hz:
-        raise ConfigError(f"sim.physics_rate_hz {plant.sim.physics_rate_hz:g} Hz ({plant.source_files[-1]}) must be "
-                          f"at least controller.rate_hz {config.controller.rate_hz:g} Hz ({config.source_files[-1]})")
+        raise ConfigError(
+            f"sim.physics_rate_hz {plant.sim.physics_rate_hz:g} Hz ({plant.source_files[-1]}) must be "
+            f"at least controller.rate_hz {config.controller.rate_hz:g} Hz ({config.source_files[-1]})"
+        )
     if abs(config.vehicle.mass_kg / plant.vehicle.mass_kg - 1.0) > MASS_MISMATCH:
-        log.warning("the companion's vehicle.mass_kg %g kg differs from the simulated vehicle's %g kg (%s): "
-                    "write vehicle: {mass_kg: %g} in the companion's --config", config.vehicle.mass_kg,
-                    plant.vehicle.mass_kg, plant.source_files[-1], plant.vehicle.mass_kg)
+        log.warning(
+            "the companion's vehicle.mass_kg %g kg differs from the simulated vehicle's %g kg (%s): "
+            "write vehicle: {mass_kg: %g} in the companion's --config",
+            config.vehicle.mass_kg,
+            plant.vehicle.mass_kg,
+            plant.source_files[-1],
+            plant.vehicle.mass_kg,
+        )

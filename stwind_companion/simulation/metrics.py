@@ -13,22 +13,22 @@ STEADY_AFTER_S = 15.0
 
 @dataclass(frozen=True)
 class RunMetrics:
-    mse_x: float            # m^2, the paper's mu_ex
-    mse_y: float            # m^2, mu_ey
-    rmse_xy: float          # m, horizontal
-    max_err: float          # m, horizontal
-    rmse_steady: float      # m, horizontal, t > 15 s
-    force_rms_err: float | None   # N, |F_hat - F_true| RMS for t > 15 s (observer controllers)
-    force_rel_err: float | None   # force_rms_err / mean |F_true| over the same window
+    mse_x: float  # m^2, the paper's mu_ex
+    mse_y: float  # m^2, mu_ey
+    rmse_xy: float  # m, horizontal
+    max_err: float  # m, horizontal
+    rmse_steady: float  # m, horizontal, t > 15 s
+    force_rms_err: float | None  # N, |F_hat - F_true| RMS for t > 15 s (observer controllers)
+    force_rel_err: float | None  # force_rms_err / mean |F_true| over the same window
     peak_force_estimate_n: float | None
     max_tilt_deg: float
     thrust_min_n: float
     thrust_max_n: float
-    alarm_time_s: float | None        # first alarm, sim time
-    detection_delay_s: float | None   # alarm time - time |F_true| crossed the alarm level
-    warnings: int                     # warning episodes
-    alarms: int                       # alarm episodes
-    landed: bool | None               # for scenarios that land on alarm
+    alarm_time_s: float | None  # first alarm, sim time
+    detection_delay_s: float | None  # alarm time - time |F_true| crossed the alarm level
+    warnings: int  # warning episodes
+    alarms: int  # alarm episodes
+    landed: bool | None  # for scenarios that land on alarm
 
     def to_dict(self) -> dict:
         return {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in asdict(self).items()}
@@ -45,7 +45,7 @@ def compute_metrics(log, alarm_force_n: float, has_observer: bool) -> RunMetrics
     err = log.position_ned[:, :2] - log.reference_ned[:, :2]
     ex, ey = err[track, 0], err[track, 1]
     e_h = np.hypot(ex, ey)
-    steady = (t[track] > STEADY_AFTER_S)
+    steady = t[track] > STEADY_AFTER_S
     force_err = rel = peak = None
     if has_observer:
         window = (t > STEADY_AFTER_S) & track

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 from pathlib import Path
 
-
 from stwind_companion.figures import finish_map_axes, pyplot, save, threshold_lines
 
 

@@ -34,15 +34,15 @@ class RunLog:
 
     controller: str
     time_s: np.ndarray
-    position_ned: np.ndarray        # (N, 3) true position
-    reference_ned: np.ndarray       # (N, 3)
-    velocity_ned: np.ndarray        # (N, 3) true velocity
-    attitude_rad: np.ndarray        # (N, 3) true roll, pitch, yaw
-    command: np.ndarray             # (N, 4) roll_r, pitch_r, yaw_r (rad), thrust (N)
-    force_estimate_n: np.ndarray    # (N, 2) controller's F_hat (0 without observer)
-    force_true_n: np.ndarray        # (N, 3) true wind force on the vehicle
-    landing: np.ndarray             # (N,) bool, descending after the alarm
-    alarm_levels_n: tuple[float, float]   # (warning, alarm) the run's alarm used
+    position_ned: np.ndarray  # (N, 3) true position
+    reference_ned: np.ndarray  # (N, 3)
+    velocity_ned: np.ndarray  # (N, 3) true velocity
+    attitude_rad: np.ndarray  # (N, 3) true roll, pitch, yaw
+    command: np.ndarray  # (N, 4) roll_r, pitch_r, yaw_r (rad), thrust (N)
+    force_estimate_n: np.ndarray  # (N, 2) controller's F_hat (0 without observer)
+    force_true_n: np.ndarray  # (N, 3) true wind force on the vehicle
+    landing: np.ndarray  # (N,) bool, descending after the alarm
+    alarm_levels_n: tuple[float, float]  # (warning, alarm) the run's alarm used
     alarm_time_s: float | None
     warnings: int
     alarms: int
@@ -74,7 +74,9 @@ def build_wind(spec: WindSpec, plant_config, seed: int):
                 gust = wind.OneMinusCosineGust(peak, spec.gust_start_s, spec.gust_duration_s)
             elif spec.gust_shape == "step":
                 end = spec.gust_start_s + spec.gust_duration_s
-                gust = wind.SumForce(wind.StepForce(peak, spec.gust_start_s), wind.StepForce((-peak[0], -peak[1], 0.0), end))
+                gust = wind.SumForce(
+                    wind.StepForce(peak, spec.gust_start_s), wind.StepForce((-peak[0], -peak[1], 0.0), end)
+                )
             else:
                 raise ValueError(f"unknown gust shape {spec.gust_shape!r}")
             profile = wind.SumForce(profile, gust)
@@ -119,7 +121,10 @@ def run_scenario(
     duration = scenario.duration_s if duration_s is None else duration_s
     traj = scenario.make_trajectory()
     quad = SimulatedQuadrotor(
-        plant_config, build_wind(scenario.make_wind(wind_n), plant_config, seed), noise=noise, seed=seed,
+        plant_config,
+        build_wind(scenario.make_wind(wind_n), plant_config, seed),
+        noise=noise,
+        seed=seed,
         initial_position_ned=scenario.initial_position_ned,
     )
     ctl = make_controller(controller, config)
@@ -167,13 +172,25 @@ def run_scenario(
         if land_from is not None and truth.on_ground:
             landed = True
             break
-        quad.set_attitude_target(quaternion_from_euler(cmd.roll, cmd.pitch, cmd.yaw), throttle_scale * cmd.thrust_n / quad.max_thrust_n)
+        quad.set_attitude_target(
+            quaternion_from_euler(cmd.roll, cmd.pitch, cmd.yaw), throttle_scale * cmd.thrust_n / quad.max_thrust_n
+        )
         quad.advance(period)
     m = k + 1
     return RunLog(
         controller,
-        t_log[:m], rows["p"][:m], rows["r"][:m], rows["v"][:m], rows["a"][:m], rows["c"][:m],
-        rows["f"][:m], rows["ft"][:m], landing[:m], (alarm.warn_force_n, alarm.alarm_force_n),
-        alarm.alarm_time_s, alarm.warning_episodes, int(alarm.alarmed), landed,
+        t_log[:m],
+        rows["p"][:m],
+        rows["r"][:m],
+        rows["v"][:m],
+        rows["a"][:m],
+        rows["c"][:m],
+        rows["f"][:m],
+        rows["ft"][:m],
+        landing[:m],
+        (alarm.warn_force_n, alarm.alarm_force_n),
+        alarm.alarm_time_s,
+        alarm.warning_episodes,
+        int(alarm.alarmed),
+        landed,
     )
-

@@ -8,8 +8,8 @@ points along +y (the paper's dominant wind).
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
 
 from stwind_companion import trajectory
 from stwind_companion.trajectory import Trajectory
@@ -52,7 +52,7 @@ class Scenario:
     name: str
     description: str
     make_trajectory: Callable[[], Trajectory]
-    make_wind: Callable[[float], WindSpec]   # from the --wind value (N)
+    make_wind: Callable[[float], WindSpec]  # from the --wind value (N)
     duration_s: float
     noise_default: bool
     default_wind_n: float

@@ -19,7 +19,8 @@ from sitl.autopilot.modes.rtl import ModeRTL
 from sitl.autopilot.modes.stabilize import ModeStabilize
 
 MODES: dict[Mode, type[FlightMode]] = {
-    cls.number: cls for cls in (ModeStabilize, ModeAltHold, ModeGuided, ModeLoiter, ModeRTL, ModeLand, ModeBrake, ModeGuidedNoGps)
+    cls.number: cls
+    for cls in (ModeStabilize, ModeAltHold, ModeGuided, ModeLoiter, ModeRTL, ModeLand, ModeBrake, ModeGuidedNoGps)
 }
 if set(MODES) != set(Mode):
     raise ImportError(f"flight modes without a class: {sorted(set(Mode) - set(MODES))}")

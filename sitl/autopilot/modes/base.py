@@ -129,7 +129,9 @@ class FlightMode:
     def attitude_target(self, type_mask: int, q, body_rates: Vec3, thrust: float) -> None:
         """SET_ATTITUDE_TARGET: ignored outside the guided modes."""
 
-    def position_target(self, type_mask: int, frame: int, position, velocity, acceleration, yaw: float, yaw_rate: float) -> None:
+    def position_target(
+        self, type_mask: int, frame: int, position, velocity, acceleration, yaw: float, yaw_rate: float
+    ) -> None:
         """SET_POSITION_TARGET_LOCAL_NED: ignored outside GUIDED."""
 
     # --- helpers the modes fly with (ArduCopter's Mode and AC_PosControl) ---------------
@@ -149,13 +151,17 @@ class FlightMode:
         learnable = abs(fw.target.velocity[2]) < HOVER_LEARN_VZ_ZERO_M_S
         cmd = fw.pid.update(state, ref, dt, xy_limited)
         q = frames.quaternion_from_euler(cmd.roll, cmd.pitch, cmd.yaw)
-        return ModeOutput(q, (0.0, 0.0, 0.0), self.vertical_throttle(cmd.thrust_n, state), cmd.tilt, True, True, learnable)
+        return ModeOutput(
+            q, (0.0, 0.0, 0.0), self.vertical_throttle(cmd.thrust_n, state), cmd.tilt, True, True, learnable
+        )
 
     def fly_held_target(self, state: VehicleState, dt: float, xy_limited: bool = False) -> ModeOutput:
         """:meth:`fly_position` on the shaped target at the held heading."""
         return self.fly_position(state, self.fw.target.reference(self.fw.yaw_hold), dt, xy_limited)
 
-    def fly_attitude_climb(self, state: VehicleState, q: Quaternion, rates: Vec3 | None, climb_rate_m_s: float, dt: float) -> ModeOutput:
+    def fly_attitude_climb(
+        self, state: VehicleState, q: Quaternion, rates: Vec3 | None, climb_rate_m_s: float, dt: float
+    ) -> ModeOutput:
         """Attitude from the caller, thrust from the pid's altitude loop at a climb rate (m/s, up)."""
         fw = self.fw
         p = fw.params
@@ -165,12 +171,21 @@ class FlightMode:
         vx, vy, _ = state.velocity_ned
         # Horizontal target on the vehicle: only the pid's vertical output is used.
         target = fw.target
-        ref = Reference((x, y, target.position[2]), (vx, vy, target.velocity[2]), (0.0, 0.0, target.acceleration[2]), state.yaw)
+        ref = Reference(
+            (x, y, target.position[2]), (vx, vy, target.velocity[2]), (0.0, 0.0, target.acceleration[2]), state.yaw
+        )
         learnable = abs(target.velocity[2]) < HOVER_LEARN_VZ_ZERO_M_S
         cmd = fw.pid.update(state, ref, dt)
         roll, pitch, _ = frames.euler_from_quaternion(q)
-        return ModeOutput(q, rates or (0.0, 0.0, 0.0), self.vertical_throttle(cmd.thrust_n, state), frames.tilt_angle(roll, pitch), True,
-                          False, learnable)
+        return ModeOutput(
+            q,
+            rates or (0.0, 0.0, 0.0),
+            self.vertical_throttle(cmd.thrust_n, state),
+            frames.tilt_angle(roll, pitch),
+            True,
+            False,
+            learnable,
+        )
 
     def fly_level_climb(self, state: VehicleState, yaw: float, climb_rate_m_s: float, dt: float) -> ModeOutput:
         """:meth:`fly_attitude_climb` level at heading ``yaw`` (rad)."""
@@ -179,7 +194,15 @@ class FlightMode:
     def move_toward(self, goal: Vec3, dt: float) -> None:
         """One shaped step toward ``goal`` with the WPNAV_* speed and acceleration limits."""
         p = self.fw.params
-        self.fw.target.move_toward(goal, p.wpnav_speed_m_s, p.wpnav_accel_m_s2, p.wpnav_speed_up_m_s, p.wpnav_speed_dn_m_s, p.wpnav_accel_z_m_s2, dt)
+        self.fw.target.move_toward(
+            goal,
+            p.wpnav_speed_m_s,
+            p.wpnav_accel_m_s2,
+            p.wpnav_speed_up_m_s,
+            p.wpnav_speed_dn_m_s,
+            p.wpnav_accel_z_m_s2,
+            dt,
+        )
 
     def vertical_throttle(self, thrust_n: float, state: VehicleState) -> float:
         """The pid's thrust (N, with 1/cos of the measured tilt) -> ArduCopter's throttle_in."""

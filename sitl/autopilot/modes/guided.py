@@ -82,7 +82,9 @@ class ModeGuided(FlightMode):
     def attitude_target(self, type_mask: int, q, body_rates: Vec3, thrust: float) -> None:
         fw = self.fw
         p = fw.params
-        decoded = messages.decode_attitude_target(type_mask, q, body_rates, thrust, p.thrust_as_thrust, p.wpnav_speed_up_m_s, p.wpnav_speed_dn_m_s)
+        decoded = messages.decode_attitude_target(
+            type_mask, q, body_rates, thrust, p.thrust_as_thrust, p.wpnav_speed_up_m_s, p.wpnav_speed_dn_m_s
+        )
         if isinstance(decoded, messages.Rejected):
             self.reject(decoded.reason)
             return
@@ -95,10 +97,14 @@ class ModeGuided(FlightMode):
         if first:
             fw.reset_altitude_target()
 
-    def position_target(self, type_mask: int, frame: int, position, velocity, acceleration, yaw: float, yaw_rate: float) -> None:
+    def position_target(
+        self, type_mask: int, frame: int, position, velocity, acceleration, yaw: float, yaw_rate: float
+    ) -> None:
         fw = self.fw
         state = fw.estimate()
-        decoded = messages.decode_position_target(type_mask, frame, position, velocity, acceleration, yaw, yaw_rate, state.position_ned, state.yaw)
+        decoded = messages.decode_position_target(
+            type_mask, frame, position, velocity, acceleration, yaw, yaw_rate, state.position_ned, state.yaw
+        )
         if isinstance(decoded, messages.Rejected):
             self.reject(decoded.reason)
             return
@@ -107,7 +113,11 @@ class ModeGuided(FlightMode):
         if decoded.yaw is not None:
             fw.yaw_hold = decoded.yaw
         self.submode = TARGET_SUBMODES[decoded.kind](
-            decoded.position_ned, decoded.velocity_ned or ZERO, decoded.acceleration_ned or ZERO, decoded.yaw_rate or 0.0, fw.time_boot_s
+            decoded.position_ned,
+            decoded.velocity_ned or ZERO,
+            decoded.acceleration_ned or ZERO,
+            decoded.yaw_rate or 0.0,
+            fw.time_boot_s,
         )
 
     def reject(self, reason: str) -> None:
@@ -137,7 +147,9 @@ class ModeGuidedNoGps(ModeGuided):
         # the attitude targets' thrust (mode_guided_nogps.cpp).
         return mavlink.MAV_RESULT_ACCEPTED
 
-    def position_target(self, type_mask: int, frame: int, position, velocity, acceleration, yaw: float, yaw_rate: float) -> None:
+    def position_target(
+        self, type_mask: int, frame: int, position, velocity, acceleration, yaw: float, yaw_rate: float
+    ) -> None:
         """Ignored: GUIDED_NOGPS has no position controller."""
 
     def reject(self, reason: str) -> None:

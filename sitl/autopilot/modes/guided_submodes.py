@@ -98,7 +98,9 @@ class _Targeted(Submode):
 
     continues_target = True
 
-    def __init__(self, goal_ned: Vec3 | None, velocity_ned: Vec3, acceleration_ned: Vec3, yaw_rate: float, update_time_s: float):
+    def __init__(
+        self, goal_ned: Vec3 | None, velocity_ned: Vec3, acceleration_ned: Vec3, yaw_rate: float, update_time_s: float
+    ):
         self.goal_ned = goal_ned
         self.velocity_ned = velocity_ned
         self.acceleration_ned = acceleration_ned
@@ -160,7 +162,10 @@ class Takeoff(_Targeted):
         p = fw.params
         if fw.spool >= 1.0:
             self.throttle = min(1.0, self.throttle + dt / TAKEOFF_SLEW_S)
-        climbing = -state.velocity_ned[2] >= 0.1 * p.wpnav_speed_up_m_s or -fw.land_detector.accel_filt[2] >= 0.5 * p.wpnav_accel_z_m_s2
+        climbing = (
+            -state.velocity_ned[2] >= 0.1 * p.wpnav_speed_up_m_s
+            or -fw.land_detector.accel_filt[2] >= 0.5 * p.wpnav_accel_z_m_s2
+        )
         if climbing or self.throttle >= TAKEOFF_THROTTLE_MAX:
             fw.take_off()
         return ModeOutput(level(state), ZERO, self.throttle, 0.0, True)
@@ -182,8 +187,17 @@ class PosVelAccel(_Targeted):
             a_in, v_in = self.acceleration_ned, self.velocity_ned
             self.goal_ned = tuple(self.goal_ned[i] + v_in[i] * dt + 0.5 * a_in[i] * dt * dt for i in range(3))
             self.velocity_ned = tuple(v_in[i] + a_in[i] * dt for i in range(3))
-        fw.target.follow(self.goal_ned, self.velocity_ned, self.acceleration_ned, p.wpnav_speed_m_s, p.wpnav_accel_m_s2,
-                         p.wpnav_speed_up_m_s, p.wpnav_speed_dn_m_s, p.wpnav_accel_z_m_s2, dt)
+        fw.target.follow(
+            self.goal_ned,
+            self.velocity_ned,
+            self.acceleration_ned,
+            p.wpnav_speed_m_s,
+            p.wpnav_accel_m_s2,
+            p.wpnav_speed_up_m_s,
+            p.wpnav_speed_dn_m_s,
+            p.wpnav_accel_z_m_s2,
+            dt,
+        )
 
 
 class VelAccel(_Targeted):
@@ -211,7 +225,12 @@ class Accel(VelAccel):
         self.velocity_ned = tuple(self.velocity_ned[i] + self.acceleration_ned[i] * dt for i in range(3))
 
 
-TARGET_SUBMODES: dict[str, type[_Targeted]] = {"pos": Position, "posvelaccel": PosVelAccel, "velaccel": VelAccel, "accel": Accel}
+TARGET_SUBMODES: dict[str, type[_Targeted]] = {
+    "pos": Position,
+    "posvelaccel": PosVelAccel,
+    "velaccel": VelAccel,
+    "accel": Accel,
+}
 """The sub-mode for :attr:`sitl.autopilot.guided.PositionTarget.kind`."""
 
 

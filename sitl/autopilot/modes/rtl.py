@@ -62,7 +62,11 @@ class ModeRTL(FlightMode):
             # wp_nav->reached_wp_destination: the target has come to rest on home (the
             # shaped target passes through it at speed first, then settles back).
             stopped = math.hypot(*target.velocity[:2]) < ARRIVED_SPEED_M_S
-            if math.dist(target.position, goal) < 0.01 and stopped and math.dist(state.position_ned[:2], goal[:2]) < 5 * ARRIVED_M:
+            if (
+                math.dist(target.position, goal) < 0.01
+                and stopped
+                and math.dist(state.position_ned[:2], goal[:2]) < 5 * ARRIVED_M
+            ):
                 self.phase = RtlPhase.LAND
                 self.descent = LandDescent(self, control_position=True)
                 # ModeRTL::land_start: loiter_nav->init_target(wp destination), at rest.
