@@ -254,7 +254,7 @@ def test_check_reports_the_companion_watchdog(tmp_path, installed):
     report = check_fake(tmp_path, {"companion_watchdog": installed})
     item = report.item("companion watchdog")
     if installed:
-        assert item.status == PASS and item.detail.startswith("installed: mode 17 (17 = BRAKE) 0.3 s"), item.detail
+        assert item.status == PASS and item.detail.startswith("installed: mode 17 (BRAKE) 0.3 s"), item.detail
     else:
         assert item.status == INFO and item.detail.startswith("not installed"), item.detail
         assert "stwind_watchdog.lua to APM/scripts/" in item.fix and "SCR_ENABLE 1" in item.fix, item.fix

@@ -23,9 +23,8 @@ from __future__ import annotations
 
 import math
 
-from stwind_companion.control.controllers import MIN_THRUST_COSINE
 from stwind_companion.control.laws import PidAxis
-from stwind_companion.control.types import AttitudeThrustCommand, Reference, VehicleState
+from stwind_companion.control.types import MIN_THRUST_COSINE, AttitudeThrustCommand, Reference, VehicleState
 from stwind_companion.frames import GRAVITY_M_S2
 
 

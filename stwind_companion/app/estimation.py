@@ -25,11 +25,8 @@ from __future__ import annotations
 import math
 
 from stwind_companion.control import ThrustMapping, ThrustScaleEstimator, WindObserver, thrust_acceleration_xy
-from stwind_companion.control.types import MAX_GAP_S
+from stwind_companion.control.types import MAX_GAP_S, MIN_THRUST_COSINE
 from stwind_companion.frames import GRAVITY_M_S2
-
-MIN_TILT_COSINE = 0.5
-"""Floor on cos(phi) cos(theta) when inferring thrust from the vertical dynamics."""
 
 
 class WindMonitor:
@@ -58,7 +55,7 @@ class WindMonitor:
             dt_s = 0.0  # initialises the observer on this sample
         if applied_thrust_n is None:
             a_z = (vz - vz_prev) / dt_s if (vz_prev is not None and dt_s > 0.0) else 0.0
-            cc = max(MIN_TILT_COSINE, math.cos(state.roll) * math.cos(state.pitch))
+            cc = max(MIN_THRUST_COSINE, math.cos(state.roll) * math.cos(state.pitch))
             applied_thrust_n = self.mass_kg * (GRAVITY_M_S2 - a_z) / cc
         a_thr = thrust_acceleration_xy(applied_thrust_n, self.mass_kg, state.roll, state.pitch, state.yaw)
         self.observer.update(state.velocity_ned[:2], a_thr, dt_s)

@@ -27,8 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from stwind_companion.mavlink.link import mavutil
-
-GUIDED = 4
+from stwind_companion.mavlink.modes import CopterMode
 
 
 def _free_udp_port() -> int:
@@ -60,7 +59,7 @@ class _HoverPeer(threading.Thread):
             now = time.perf_counter()
             if now >= next_hb:
                 next_hb = now + 0.5
-                conn.mav.heartbeat_send(2, 3, 1 | 16 | 64 | 128, GUIDED, 4)
+                conn.mav.heartbeat_send(2, 3, 1 | 16 | 64 | 128, CopterMode.GUIDED, 4)
                 conn.mav.ekf_status_report_send(831, 0.1, 0.1, 0.1, 0.1, 0.0)
             if now >= next_tel:
                 next_tel += self.period

@@ -50,8 +50,7 @@ from dataclasses import dataclass, field
 from stwind_companion.alarm import AlarmLevel, WindAlarm
 from stwind_companion.app.estimation import ThrustScale, WindMonitor
 from stwind_companion.control import thrust_acceleration_xy
-from stwind_companion.control.controllers import MIN_THRUST_COSINE
-from stwind_companion.control.types import Reference
+from stwind_companion.control.types import MIN_THRUST_COSINE, Reference
 from stwind_companion.frames import GRAVITY_M_S2, euler_from_quaternion, tilt_angle
 from stwind_companion.mavlink.commands import OptionalParamRead, TxStatus
 from stwind_companion.mavlink.setpoint import SetpointEncoder, SetpointError

@@ -26,14 +26,11 @@ import math
 
 from stwind_companion.control.laws import AdaptiveGains, PidAxis, SlidingModeAxis
 from stwind_companion.control.observer import WindObserver, thrust_acceleration_xy
-from stwind_companion.control.types import MAX_GAP_S, AttitudeThrustCommand, Reference, VehicleState
+from stwind_companion.control.types import MAX_GAP_S, MIN_THRUST_COSINE, AttitudeThrustCommand, Reference, VehicleState
 from stwind_companion.frames import GRAVITY_M_S2
 
 PREDICTION_STEP_S = 0.005
 """Integration step of the latency prediction (s)."""
-
-MIN_THRUST_COSINE = 0.5
-"""Floor on cos(phi) cos(theta) in the 1/(cos cos) thrust compensation (60 deg)."""
 
 
 def thrust_axis_xy(

@@ -17,6 +17,9 @@ MAX_GAP_S = 0.5
 """Samples further apart than this (s of vehicle time) are not integrated across: the
 loop was interrupted (a link loss, a stall), so integrators, observers and the
 telemetry's jump check restart from the new sample instead."""
+MIN_THRUST_COSINE = 0.5
+"""Floor on cos(phi) cos(theta) wherever thrust and its vertical share are related
+(the 1/(cos cos) compensation, or thrust inferred from the vertical dynamics): 60 deg."""
 ZERO3: Vec3 = (0.0, 0.0, 0.0)
 
 

@@ -12,22 +12,22 @@ MAVLink 2 for the process.
 
 from stwind_companion.mavlink.commands import CommandFailed, Transaction, TxStatus
 from stwind_companion.mavlink.link import LinkError, MavlinkLink, VehicleClock, load_signing_key, parse_url
+from stwind_companion.mavlink.modes import GUIDED_MODES, CopterMode, mode_name
 from stwind_companion.mavlink.setpoint import AttitudeSetpoint, SetpointEncoder, SetpointError
 from stwind_companion.mavlink.telemetry import (
-    GUIDED_MODES,
     MODE_GUIDED,
     MODE_LAND,
     TelemetryChecks,
     TelemetryDecoder,
     TelemetrySample,
     VehicleStatus,
-    mode_name,
 )
 from stwind_companion.mavlink.vehicle import EngageRefused, StreamReport, VehicleLink, land_capacity_n
 
 __all__ = [
     "AttitudeSetpoint",
     "CommandFailed",
+    "CopterMode",
     "EngageRefused",
     "GUIDED_MODES",
     "LinkError",

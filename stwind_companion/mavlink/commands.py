@@ -26,7 +26,7 @@ import logging
 import math
 
 from stwind_companion.mavlink.link import LinkError
-from stwind_companion.mavlink.telemetry import mode_name
+from stwind_companion.mavlink.modes import mode_name
 
 log = logging.getLogger(__name__)
 

@@ -28,49 +28,17 @@ from dataclasses import dataclass
 from stwind_companion.control.types import VehicleState
 from stwind_companion.frames import ms_to_s
 from stwind_companion.mavlink.latency import LoopLatency
+from stwind_companion.mavlink.modes import GUIDED_MODES, CopterMode, mode_name
 
 log = logging.getLogger(__name__)
 
-GUIDED_MODES = {4: "GUIDED", 20: "GUIDED_NOGPS"}
-COPTER_MODES = {
-    0: "STABILIZE",
-    1: "ACRO",
-    2: "ALT_HOLD",
-    3: "AUTO",
-    4: "GUIDED",
-    5: "LOITER",
-    6: "RTL",
-    7: "CIRCLE",
-    9: "LAND",
-    11: "DRIFT",
-    13: "SPORT",
-    14: "FLIP",
-    15: "AUTOTUNE",
-    16: "POSHOLD",
-    17: "BRAKE",
-    18: "THROW",
-    19: "AVOID_ADSB",
-    20: "GUIDED_NOGPS",
-    21: "SMART_RTL",
-    22: "FLOWHOLD",
-    23: "FOLLOW",
-    24: "ZIGZAG",
-    25: "SYSTEMID",
-    26: "AUTOROTATE",
-    27: "AUTO_RTL",
-    28: "TURTLE",
-}
-MODE_LAND = 9
-MODE_GUIDED = 4
+MODE_LAND = CopterMode.LAND
+MODE_GUIDED = CopterMode.GUIDED
 MAV_MODE_FLAG_SAFETY_ARMED = 128
 MAV_TYPE_GCS = 6
 MAV_TYPE_ONBOARD_CONTROLLER = 18
 REBOOT_BACKWARDS_S = 5.0
 """time_boot_ms going back by more than this is a reboot of the autopilot, not jitter."""
-
-
-def mode_name(custom_mode: int) -> str:
-    return COPTER_MODES.get(custom_mode, f"MODE{custom_mode}")
 
 
 @dataclass(frozen=True, slots=True)

@@ -60,6 +60,7 @@ from stwind_companion.mavlink import (
     load_signing_key,
 )
 from stwind_companion.mavlink.link import mavutil
+from stwind_companion.mavlink.modes import mode_name
 from stwind_companion.mavlink.vehicle import STREAMS, land_capacity_n
 
 log = logging.getLogger(__name__)
@@ -583,7 +584,7 @@ def _watchdog(report: CheckReport, vehicle) -> None:
     report.add(
         "companion watchdog",
         PASS,
-        f"installed: mode {int(mode)} (17 = BRAKE) {timeout_s:.2g} s after the last setpoint in GUIDED; "
+        f"installed: mode {int(mode)} ({mode_name(int(mode))}) {timeout_s:.2g} s after the last setpoint in GUIDED; "
         "the companion lands when the link is back",
     )
 

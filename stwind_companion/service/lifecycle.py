@@ -40,11 +40,12 @@ from dataclasses import dataclass
 from stwind_companion.app.runner import POLL_S
 from stwind_companion.app.supervisor import FlightState
 from stwind_companion.mavlink import MODE_LAND, Transaction, TxStatus, mode_name
+from stwind_companion.mavlink.modes import CopterMode
 from stwind_companion.service.notify import Notifier
 
 log = logging.getLogger(__name__)
 
-SERVICE_MODES = {"LAND": MODE_LAND, "BRAKE": 17, "LOITER": 5}
+SERVICE_MODES = {name: CopterMode[name] for name in ("LAND", "BRAKE", "LOITER")}
 """ArduCopter custom modes a stop or a restart may request (reference section 3)."""
 
 MAV_STATE_ACTIVE = 4

@@ -31,8 +31,7 @@ from pymavlink.dialects.v20 import ardupilotmega as mavlink
 from sitl.autopilot.modes.numbers import Mode
 from stwind_companion import frames
 from stwind_companion.control import Reference, VehicleState
-from stwind_companion.control.controllers import MIN_THRUST_COSINE
-from stwind_companion.control.types import Vec3
+from stwind_companion.control.types import MIN_THRUST_COSINE, Vec3
 
 if TYPE_CHECKING:
     from sitl.autopilot.firmware import Firmware

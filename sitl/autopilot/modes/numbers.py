@@ -1,9 +1,7 @@
 """ArduCopter's flight-mode numbers (docs/arducopter.md#modes-and-mode-changes).
 
-The one definition of the Copter mode numbers on the fake autopilot's side (the
-companion, which never imports ``sitl``, has its own table in
-``stwind_companion/mavlink/telemetry.py``). Only the modes the fake firmware flies are
-listed; any other number is refused the way ArduCopter refuses a mode it was built
+The numbers come from the one table, ``stwind_companion/mavlink/modes.py``; only the
+modes the fake firmware flies are listed here; any other number is refused the way ArduCopter refuses a mode it was built
 without ("No such mode", COMMAND_ACK FAILED).
 """
 
@@ -11,18 +9,20 @@ from __future__ import annotations
 
 import enum
 
+from stwind_companion.mavlink.modes import CopterMode
+
 
 class Mode(enum.IntEnum):
     """``HEARTBEAT.custom_mode`` values (ArduCopter/mode.h ``Mode::Number``)."""
 
-    STABILIZE = 0
-    ALT_HOLD = 2
-    GUIDED = 4
-    LOITER = 5
-    RTL = 6
-    LAND = 9
-    BRAKE = 17
-    GUIDED_NOGPS = 20
+    STABILIZE = CopterMode.STABILIZE
+    ALT_HOLD = CopterMode.ALT_HOLD
+    GUIDED = CopterMode.GUIDED
+    LOITER = CopterMode.LOITER
+    RTL = CopterMode.RTL
+    LAND = CopterMode.LAND
+    BRAKE = CopterMode.BRAKE
+    GUIDED_NOGPS = CopterMode.GUIDED_NOGPS
 
 
 def mode_from_number(number: float) -> Mode | None:
