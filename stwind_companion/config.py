@@ -19,12 +19,20 @@ import dataclasses
 import math
 import sys
 from collections.abc import Sequence
-from dataclasses import dataclass
 from pathlib import Path
-from typing import Literal
+from typing import Any, Literal
 
 from stwind_companion import frames
-from stwind_companion.typedconfig import ConfigError, Origins, as_paths, load_layers, num, read_yaml, replace_in
+from stwind_companion.typedconfig import (
+    ConfigError,
+    Origins,
+    as_paths,
+    load_layers,
+    num,
+    read_yaml,
+    replace_in,
+    schema,
+)
 
 __all__ = [
     "CONTROLLER_NAMES",
@@ -47,7 +55,7 @@ no companion)."""
 # --- schema -----------------------------------------------------------------------------
 
 
-@dataclass(frozen=True)
+@schema
 class VehicleConfig:
     """The vehicle as its owner knows it (docs/method.md#vehicle-profile).
 
@@ -66,7 +74,7 @@ class VehicleConfig:
         return self.mass_kg * frames.GRAVITY_M_S2
 
 
-@dataclass(frozen=True)
+@schema
 class AltitudeGains:
     """Altitude super-twisting law (docs/method.md#altitude-law, paper eqs. 19-29)."""
 
@@ -76,7 +84,7 @@ class AltitudeGains:
     sat_eps_m_s: float = num(ge=0)
 
 
-@dataclass(frozen=True)
+@schema
 class HorizontalGains:
     """Smooth second-order sliding-mode horizontal law (docs/method.md#horizontal-law, paper eqs. 38-50)."""
 
@@ -86,7 +94,7 @@ class HorizontalGains:
     sat_eps_m_s: float = num(ge=0)
 
 
-@dataclass(frozen=True)
+@schema
 class ObserverConfig:
     """Super-twisting wind-force observer (docs/method.md#observer, paper Table III)."""
 
@@ -95,7 +103,7 @@ class ObserverConfig:
     deadband_n: float = num(ge=0)
 
 
-@dataclass(frozen=True)
+@schema
 class AdaptiveAxisGains:
     """One channel of the adaptive-gain STA (docs/method.md#baselines, Shtessel-Taleb-Plestan 2012)."""
 
@@ -110,14 +118,14 @@ class AdaptiveAxisGains:
     sat_eps_m_s: float = num(ge=0)
 
 
-@dataclass(frozen=True)
+@schema
 class AdaptiveStaConfig:
     x: AdaptiveAxisGains
     y: AdaptiveAxisGains
     z: AdaptiveAxisGains
 
 
-@dataclass(frozen=True)
+@schema
 class PidConfig:
     """ArduCopter-like AC_PosControl cascade (docs/method.md#baselines), SI units."""
 
@@ -133,7 +141,7 @@ class PidConfig:
     vel_z_imax_m_s2: float = num(ge=0)
 
 
-@dataclass(frozen=True)
+@schema
 class EngagementConfig:
     """How the reference joins the mission from the vehicle's state (trajectory.Join)."""
 
@@ -141,7 +149,7 @@ class EngagementConfig:
     jerk_max_m_s3: float = num(gt=0, le=100)
 
 
-@dataclass(frozen=True)
+@schema
 class ControllerConfig:
     name: Literal["sta-observer", "sta", "adaptive-sta", "pid", "pid-observer"]
     rate_hz: float = num(gt=0, le=1000)
@@ -155,7 +163,7 @@ class ControllerConfig:
     attitude_time_constant_s: float = num(gt=0, le=2)
 
 
-@dataclass(frozen=True)
+@schema
 class LimitsConfig:
     """Hard limits on every command the controllers produce.
 
@@ -184,10 +192,12 @@ class LimitsConfig:
     @property
     def thrust_rate_max_n_s(self) -> float:
         """Fastest thrust change commanded: the whole range in ``thrust_range_time_s``."""
+        if self.thrust_min_n is None or self.thrust_max_n is None:
+            raise ValueError("limits.thrust_min_n / thrust_max_n are resolved to N by load_config")
         return (self.thrust_max_n - self.thrust_min_n) / self.thrust_range_time_s
 
 
-@dataclass(frozen=True)
+@schema
 class ThrustScaleConfig:
     """Online thrust-scale estimate (docs/method.md#thrust-mapping): corrects a stale MOT_THST_HOVER."""
 
@@ -196,7 +206,7 @@ class ThrustScaleConfig:
     max_accel_m_s2: float = num(gt=0)
 
 
-@dataclass(frozen=True)
+@schema
 class AlarmConfig:
     """Wind alarm thresholds on |F_hat_xy| (docs/method.md#wind-alarm).
 
@@ -219,13 +229,13 @@ class AlarmConfig:
 
     def levels_n(self, mass_kg: float, angle_max_rad: float) -> tuple[float, float]:
         """(warning, alarm) in N for a vehicle of ``mass_kg`` whose LAND leans up to ``angle_max_rad``."""
-        if not self.relative:
+        if self.warn_force_n is not None and self.alarm_force_n is not None:  # the loader wants both or neither
             return self.warn_force_n, self.alarm_force_n
         capacity = mass_kg * frames.GRAVITY_M_S2 * math.tan(angle_max_rad)  # what LAND holds
         return self.warn_fraction * capacity, self.alarm_fraction * capacity
 
 
-@dataclass(frozen=True)
+@schema
 class StreamRatesConfig:
     """Telemetry rates the companion requests on connect (docs/arducopter.md#telemetry-and-streams), Hz.
 
@@ -242,7 +252,7 @@ class StreamRatesConfig:
     sim_truth_hz: float = num(ge=0, le=50)
 
 
-@dataclass(frozen=True)
+@schema
 class MavlinkConfig:
     """The companion's MAVLink link (docs/arducopter.md#telemetry-and-streams, docs/arducopter.md#signing)."""
 
@@ -263,7 +273,7 @@ class MavlinkConfig:
     streams: StreamRatesConfig
 
 
-@dataclass(frozen=True)
+@schema
 class LinkConfig:
     """Telemetry-loss handling: stop commanding, resume or land."""
 
@@ -274,7 +284,7 @@ class LinkConfig:
     latency_probe_period_s: float = num(gt=0)
 
 
-@dataclass(frozen=True)
+@schema
 class TelemetryChecksConfig:
     """Sanity checks that reject a telemetry sample instead of flying it."""
 
@@ -284,7 +294,7 @@ class TelemetryChecksConfig:
     position_reset_samples: int = num(ge=2)
 
 
-@dataclass(frozen=True)
+@schema
 class SupervisorConfig:
     """The companion's state machine: engage, take-off, landing, touchdown."""
 
@@ -303,12 +313,12 @@ class SupervisorConfig:
     checks: TelemetryChecksConfig
 
 
-@dataclass(frozen=True)
+@schema
 class HoverMissionConfig:
     duration_s: float = num(gt=0)
 
 
-@dataclass(frozen=True)
+@schema
 class CircleMissionConfig:
     radius_m: float = num(gt=0)
     period_s: float = num(gt=0)
@@ -316,21 +326,21 @@ class CircleMissionConfig:
     direction: float = num(ge=-1, le=1)
 
 
-@dataclass(frozen=True)
+@schema
 class Figure8MissionConfig:
     size_m: float = num(gt=0)
     period_s: float = num(gt=0)
     duration_s: float = num(gt=0)
 
 
-@dataclass(frozen=True)
+@schema
 class LineMissionConfig:
     offset_ned_m: tuple[float, float, float] = num()
     speed_m_s: float = num(gt=0)
     hold_s: float = num(ge=0)
 
 
-@dataclass(frozen=True)
+@schema
 class MissionConfig:
     """What the companion flies once engaged (trajectory.py)."""
 
@@ -342,7 +352,7 @@ class MissionConfig:
     line: LineMissionConfig
 
 
-@dataclass(frozen=True)
+@schema
 class LoggingConfig:
     """Flight logs: raw .tlog and the per-cycle CSV table."""
 
@@ -352,7 +362,7 @@ class LoggingConfig:
     status_period_s: float = num(gt=0)
 
 
-@dataclass(frozen=True)
+@schema
 class ServiceConfig:
     """The companion as a systemd service: stop and restart safety, ``check``."""
 
@@ -364,7 +374,7 @@ class ServiceConfig:
     check_min_rate_fraction: float = num(gt=0, le=1)
 
 
-@dataclass(frozen=True)
+@schema
 class ReplayParamDefaults:
     """ArduCopter's defaults for the parameters a log may lack (replay)."""
 
@@ -378,7 +388,7 @@ class ReplayParamDefaults:
     angle_max_deg: float = num(gt=0, lt=90)
 
 
-@dataclass(frozen=True)
+@schema
 class ReplayConfig:
     """Wind-force estimates from flight logs (``stwind-companion replay``)."""
 
@@ -395,7 +405,7 @@ class ReplayConfig:
     param_defaults: ReplayParamDefaults
 
 
-@dataclass(frozen=True)
+@schema
 class Config:
     vehicle: VehicleConfig
     controller: ControllerConfig
@@ -444,7 +454,7 @@ _SIMULATOR_VEHICLE_KEYS = {
 """Keys an older companion config had in ``vehicle``: now the simulator's (``sitl/defaults.yaml``)."""
 
 
-def _refuse_simulator_keys(data: dict, origins: Origins) -> None:
+def _refuse_simulator_keys(data: dict[str, Any], origins: Origins) -> None:
     """An old config still holding the simulator's settings: say where they went."""
     for section in ("sim", "autopilot"):
         if section in data:
@@ -486,17 +496,14 @@ def _resolve(cfg: Config, origins: Origins) -> Config:
             "(N, all motors at full throttle, from the motor/prop data) or vehicle.thrust_to_weight "
             f"between {lo:g} and {hi:g} (1 / MOT_THST_HOVER is a good estimate)",
         )
-    vehicle = dataclasses.replace(v, thrust_to_weight=twr, max_thrust_n=twr * v.weight_n)
+    max_thrust_n = twr * v.weight_n
+    vehicle = dataclasses.replace(v, thrust_to_weight=twr, max_thrust_n=max_thrust_n)
     t_min = lim.thrust_min_n if lim.thrust_min_n is not None else lim.thrust_min_fraction_of_weight * v.weight_n
-    t_max = (
-        lim.thrust_max_n
-        if lim.thrust_max_n is not None
-        else lim.thrust_max_fraction_of_max_thrust * vehicle.max_thrust_n
-    )
-    if t_max > vehicle.max_thrust_n:
+    t_max = lim.thrust_max_n if lim.thrust_max_n is not None else lim.thrust_max_fraction_of_max_thrust * max_thrust_n
+    if t_max > max_thrust_n:
         raise origins.error(
             "limits.thrust_max_n",
-            f"{t_max:g} N exceeds the vehicle's max thrust {vehicle.max_thrust_n:.1f} N "
+            f"{t_max:g} N exceeds the vehicle's max thrust {max_thrust_n:.1f} N "
             "(vehicle.max_thrust_n / thrust_to_weight): remove it to use "
             "limits.thrust_max_fraction_of_max_thrust, or give the vehicle's max thrust",
         )
@@ -518,7 +525,7 @@ def _resolve(cfg: Config, origins: Origins) -> Config:
         )
     if a.relative and a.warn_fraction > a.alarm_fraction:
         raise origins.error("alarm.warn_fraction", "the warning level must not exceed alarm.alarm_fraction")
-    if not a.relative and a.warn_force_n > a.alarm_force_n:
+    if a.warn_force_n is not None and a.alarm_force_n is not None and a.warn_force_n > a.alarm_force_n:
         raise origins.error("alarm.warn_force_n", "the warning level must not exceed alarm.alarm_force_n")
     for axis in ("x", "y", "z"):
         g = getattr(cfg.controller.adaptive_sta, axis)
@@ -530,7 +537,9 @@ def _resolve(cfg: Config, origins: Origins) -> Config:
     return dataclasses.replace(cfg, vehicle=vehicle, limits=limits)
 
 
-def load_config(path: str | Path | Sequence[str | Path] | None = None, overrides: dict | None = None) -> Config:
+def load_config(
+    path: str | Path | Sequence[str | Path] | None = None, overrides: dict[str, Any] | None = None
+) -> Config:
     """Load ``default.yaml``, then the user file(s) ``path`` and a dict of overrides on top.
 
     Raises :class:`ConfigError` naming the file and the dotted key on any problem.

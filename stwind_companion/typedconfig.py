@@ -8,7 +8,9 @@ Every error names the file that supplied the offending value and its dotted key,
 a :class:`ConfigError` (the CLIs print it without a traceback).
 
 Numeric bounds are declared next to each field with :func:`num`; an ``X | None`` field
-accepts ``null`` (meaning: derived, see the schema's docstring).
+accepts ``null`` (meaning: derived, see the schema's docstring). Declaring the classes
+with :func:`schema` rather than ``@dataclass(frozen=True)`` tells a type checker that a
+:func:`num` field has no default, as at run time.
 """
 
 from __future__ import annotations
@@ -21,20 +23,35 @@ import typing
 from collections.abc import Sequence
 from dataclasses import field
 from pathlib import Path
-from typing import Any, Literal, TypeVar
+from typing import Any, ClassVar, Literal, Protocol, TypeVar, dataclass_transform
 
 import yaml
 
-T = TypeVar("T")
+
+class DataclassInstance(Protocol):
+    """Any dataclass (the protocol typeshed gives ``dataclasses.fields`` and ``replace``)."""
+
+    __dataclass_fields__: ClassVar[dict[str, dataclasses.Field[Any]]]
+
+
+T = TypeVar("T", bound=DataclassInstance)
+C = TypeVar("C")
 
 
 class ConfigError(ValueError):
     """A configuration file is invalid; the message names the file and the key."""
 
 
-def num(*, gt: float | None = None, ge: float | None = None, le: float | None = None, lt: float | None = None):
-    """A numeric dataclass field with bounds checked by the loader."""
+def num(*, gt: float | None = None, ge: float | None = None, le: float | None = None, lt: float | None = None) -> Any:
+    """A required numeric dataclass field with bounds checked by the loader (typed
+    ``Any`` like ``dataclasses.field`` without a default)."""
     return field(metadata={"gt": gt, "ge": ge, "le": le, "lt": lt})
+
+
+@dataclass_transform(frozen_default=True, field_specifiers=(field, num))
+def schema(cls: type[C]) -> type[C]:
+    """A config section: a frozen dataclass whose :func:`num` fields are required."""
+    return dataclasses.dataclass(frozen=True)(cls)
 
 
 class Origins:
@@ -135,7 +152,7 @@ def load_layers(
     return cfg, origins
 
 
-def _field_key(f: dataclasses.Field) -> str:
+def _field_key(f: dataclasses.Field[Any]) -> str:
     # Python keywords (lambda) get a trailing underscore in code, none in YAML.
     return f.name[:-1] if f.name.endswith("_") else f.name
 
@@ -186,7 +203,7 @@ def _convert(tp: Any, value: Any, path: str, meta: typing.Mapping, origins: Orig
     inner = _optional_inner(tp)
     if inner is not None:
         return None if value is None else _convert(inner, value, path, meta, origins)
-    if dataclasses.is_dataclass(tp):
+    if isinstance(tp, type) and dataclasses.is_dataclass(tp):
         return build(tp, value, path, origins)
     if origin is Literal:
         choices = typing.get_args(tp)
@@ -219,7 +236,7 @@ def _convert(tp: Any, value: Any, path: str, meta: typing.Mapping, origins: Orig
     raise TypeError(f"config schema: unsupported field type {tp!r} at {path}")  # a bug in the schema
 
 
-def replace_in(cfg: Any, dotted: str, value: Any) -> Any:
+def replace_in(cfg: T, dotted: str, value: Any) -> T:
     """Copy of a frozen config with one nested field replaced (``"controller.name"``).
 
     Values derived at load time (the companion's thrust limits in N) are not recomputed:
