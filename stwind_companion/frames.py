@@ -114,8 +114,8 @@ def quaternion_from_rotation(rot: np.ndarray) -> tuple[float, float, float, floa
     else:
         s = 2.0 * math.sqrt(1.0 + m[2, 2] - m[0, 0] - m[1, 1])
         q = ((m[1, 0] - m[0, 1]) / s, (m[0, 2] + m[2, 0]) / s, (m[1, 2] + m[2, 1]) / s, 0.25 * s)
-    q = tuple(float(c) for c in q)
-    return q if q[0] >= 0.0 else tuple(-c for c in q)  # type: ignore[return-value]
+    w, x, y, z = (float(c) for c in q)
+    return (w, x, y, z) if w >= 0.0 else (-w, -x, -y, -z)
 
 
 def quaternion_multiply(a: Sequence[float], b: Sequence[float]) -> tuple[float, float, float, float]:

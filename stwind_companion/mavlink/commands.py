@@ -24,6 +24,7 @@ from __future__ import annotations
 import enum
 import logging
 import math
+from typing import Self, TypeVar
 
 from stwind_companion.mavlink.link import LinkError
 from stwind_companion.mavlink.modes import mode_name
@@ -80,7 +81,7 @@ class Transaction:
 
     # subclasses: _send(link) and on_message(msg, now)
 
-    def start(self, link, now: float) -> Transaction:
+    def start(self, link, now: float) -> Self:
         self.started_at = now
         self._attempt(link, now)
         return self
@@ -141,6 +142,10 @@ class Transaction:
         self.error = f"{self.description}: {reason}" + (f" (autopilot said: {'; '.join(texts[-3:])})" if texts else "")
         self.status = TxStatus.FAILED
         log.log(self.failure_log_level, "%s", self.error)
+
+
+TxT = TypeVar("TxT", bound=Transaction)
+"""Any transaction kind: submit/execute hand back the same kind (a ParamRead with its value)."""
 
 
 class CommandLong(Transaction):
@@ -355,7 +360,7 @@ def takeoff(altitude_m: float, timeout_s: float, retries: int) -> CommandLong:
     )
 
 
-def run_blocking(vehicle, tx: Transaction) -> Transaction:
+def run_blocking(vehicle, tx: TxT) -> TxT:
     """Drive ``tx`` to completion through ``vehicle.pump``; raise CommandFailed on failure."""
     vehicle.submit(tx)
     while tx.pending:

@@ -24,6 +24,7 @@ import struct
 import time
 from dataclasses import dataclass
 from pathlib import Path
+from typing import BinaryIO
 
 # MAVLink 2 for every connection of this process (signing needs it); pymavlink picks its
 # wire protocol from this variable when it loads a dialect.
@@ -138,7 +139,7 @@ class TlogWriter:
 
     def __init__(self, path: str | Path):
         self.path = Path(path)
-        self._file = open(self.path, "wb")
+        self._file: BinaryIO | None = open(self.path, "wb")
 
     def write(self, msg) -> None:
         if self._file is None:

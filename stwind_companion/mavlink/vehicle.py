@@ -23,7 +23,7 @@ from dataclasses import dataclass, field
 
 from stwind_companion.frames import GRAVITY_M_S2, cdeg_to_rad, deg_to_rad
 from stwind_companion.mavlink import commands
-from stwind_companion.mavlink.commands import CommandFailed, Transaction, TxStatus, run_blocking
+from stwind_companion.mavlink.commands import CommandFailed, Transaction, TxStatus, TxT, run_blocking
 from stwind_companion.mavlink.link import LinkError, MavlinkLink, VehicleClock, load_signing_key
 from stwind_companion.mavlink.setpoint import AttitudeSetpoint, send_setpoint
 from stwind_companion.mavlink.telemetry import TelemetryChecks, TelemetryDecoder, TelemetrySample
@@ -118,12 +118,12 @@ class VehicleLink:
             self.active = [tx for tx in self.active if tx.pending]
         return sample
 
-    def submit(self, tx: Transaction) -> Transaction:
+    def submit(self, tx: TxT) -> TxT:
         tx.start(self.link, self.clock.now())
         self.active.append(tx)
         return tx
 
-    def execute(self, tx: Transaction) -> Transaction:
+    def execute(self, tx: TxT) -> TxT:
         return run_blocking(self, tx)
 
     # --- commands ----------------------------------------------------------------------
@@ -248,6 +248,7 @@ class VehicleLink:
     def check_guid_options(self, set_if_missing: bool) -> int:
         """GUID_OPTIONS must have bit 3 (docs/arducopter.md#set_attitude_target); refuse, or set it when allowed."""
         read = self.read_param("GUID_OPTIONS")
+        assert read.value is not None  # execute returns only a confirmed read, which holds the value
         value = int(read.value)
         if value & GUID_OPTIONS_THRUST_AS_THRUST:
             return value
