@@ -49,6 +49,7 @@ from dataclasses import dataclass, field
 
 from stwind_companion.alarm import AlarmLevel, WindAlarm
 from stwind_companion.app.estimation import ThrustScale, WindMonitor
+from stwind_companion.app.recording import Recorder
 from stwind_companion.control import thrust_acceleration_xy
 from stwind_companion.control.types import MIN_THRUST_COSINE, Reference
 from stwind_companion.frames import GRAVITY_M_S2, euler_from_quaternion, tilt_angle
@@ -59,10 +60,6 @@ from stwind_companion.mavlink.vehicle import land_capacity_n
 from stwind_companion.trajectory import Join
 
 log = logging.getLogger(__name__)
-
-TRUE_WIND_NAMES = ("SIM_WF_N", "SIM_WF_E")
-"""NAMED_VALUE_FLOAT names of the fake autopilot's TRUE wind force (N, NED): simulator
-truth, logged for scoring only (a real vehicle sends no such thing)."""
 
 ECHO_MAX_AGE_S = 0.25
 """An ATTITUDE_TARGET older than this (vehicle time) says nothing about the thrust now."""
@@ -123,17 +120,6 @@ class FlightOutcome:
     transitions: list[tuple[float | None, str, str, str]] = field(default_factory=list)
 
 
-@dataclass
-class TrackingRecord:
-    """Per-cycle numbers kept in memory for the summary (also in cycles.csv)."""
-
-    time_s: list[float] = field(default_factory=list)
-    mission_time_s: list[float] = field(default_factory=list)
-    error_xy_m: list[tuple[float, float]] = field(default_factory=list)
-    wind_n: list[tuple[float, float]] = field(default_factory=list)
-    true_wind_n: list[tuple[float, float] | None] = field(default_factory=list)
-
-
 class Supervisor:
     """Drives one flight; call :meth:`step` after every ``vehicle.pump``."""
 
@@ -160,7 +146,6 @@ class Supervisor:
         self.decoder = vehicle.decoder
         self.ctl = controller
         self.mission = mission
-        self.log = flight_log
         sup = config.supervisor
         self.policy = sup.engage
         self.sup = sup
@@ -171,12 +156,10 @@ class Supervisor:
         self.monitor = WindMonitor(config)
         self.alarm = WindAlarm.from_config(config, autopilot_angle_max_rad)
         self.outcome = FlightOutcome()
-        self.record = TrackingRecord()
+        self.recorder = Recorder(config, vehicle, controller, self.alarm, self.thrust, self.monitor, flight_log)
         self.state = FlightState.CONNECTING
         self.state_callbacks: list = []
         self.cycle_callbacks: list = []
-        self.publish_period_s = 1.0 / config.mavlink.publish_rate_hz
-        self._next_publish_t = -math.inf
         self._next_probe_t = -math.inf
         self._state_since = vehicle.now()
         self._last_sample = None
@@ -210,6 +193,11 @@ class Supervisor:
     @property
     def done(self) -> bool:
         return self.state is FlightState.DONE
+
+    @property
+    def record(self):
+        """The TRACKING cycles' numbers (:class:`~stwind_companion.app.recording.TrackingRecord`)."""
+        return self.recorder.record
 
     @property
     def vehicle_time_s(self) -> float | None:
@@ -255,16 +243,8 @@ class Supervisor:
         self._on_tick()
 
     def status_line(self) -> str:
-        s = self._last_sample
-        t = f"t={s.state.time_s:6.1f}s" if s else "t=   -  "
-        mode = self.decoder.status.mode if self.decoder.status else "-"
-        err = ""
-        if s is not None and self._last_ref is not None and self.state is FlightState.TRACKING:
-            ex = s.state.position_ned[0] - self._last_ref.position_ned[0]
-            ey = s.state.position_ned[1] - self._last_ref.position_ned[1]
-            err = f" err {math.hypot(ex, ey) * 100:5.1f} cm"
-        fx, fy = self.monitor.force_n
-        return f"{t} {self.state.value:<15} {mode:<9}{err} wind {math.hypot(fx, fy):4.2f} N [{self.alarm.level.name}]"
+        tracked = self._last_ref if self.state is FlightState.TRACKING else None
+        return self.recorder.status_line(self.state, self._last_sample, tracked)
 
     # --- state changes -----------------------------------------------------------------
 
@@ -281,8 +261,7 @@ class Supervisor:
         self.outcome.transitions.append((t, old.value, new.value, reason))
         level = logging.WARNING if new in (FlightState.LINK_LOST, FlightState.YIELDED) else logging.INFO
         log.log(level, "%s -> %s: %s", old.value, new.value, reason)
-        if self.log:
-            self.log.event(t, "state", f"{old.value} -> {new.value}: {reason}")
+        self.recorder.event(t, "state", f"{old.value} -> {new.value}: {reason}")
         severity = "WARNING" if level == logging.WARNING else "NOTICE" if new is FlightState.DONE else "INFO"
         self.vehicle.send_statustext(severity, f"STW {new.value}: {reason}")
         for cb in self.state_callbacks:
@@ -290,8 +269,7 @@ class Supervisor:
 
     def _event(self, kind: str, text: str, severity: str | None = None, level=logging.INFO) -> None:
         log.log(level, "%s", text)
-        if self.log:
-            self.log.event(self._vehicle_time(), kind, text)
+        self.recorder.event(self._vehicle_time(), kind, text)
         if severity:
             self.vehicle.send_statustext(severity, text)
 
@@ -471,7 +449,7 @@ class Supervisor:
                 setpoint = self._command(
                     sample, ref if lead <= 0.0 else self._shifted(self._traj.reference(t_m + lead))
                 )
-                self._record(state, t_m, ref, force)
+                self.recorder.track(state, t_m, ref, force)
         if self.state is FlightState.LANDING:
             # Until the autopilot accepts LAND the companion keeps the vehicle where it is;
             # after the ACK the mode has changed (the heartbeat confirms it later).
@@ -494,8 +472,8 @@ class Supervisor:
                 period = self.link_cfg.latency_probe_period_s
             self._next_probe_t = state.time_s + period
             self.vehicle.probe_latency()
-        self._publish(state, force)
-        self._row(sample, ref, setpoint, force)
+        self.recorder.publish(state, force)
+        self.recorder.row(self.state, sample, ref, setpoint, force)
         for cb in self.cycle_callbacks:
             cb()
 
@@ -537,20 +515,6 @@ class Supervisor:
         self.vehicle.send_setpoint(setpoint, int(round(sample.state.time_s * 1000.0)))
         self._last_setpoint = setpoint
         return setpoint
-
-    def _record(self, state, t_m: float, ref: Reference, force) -> None:
-        r = self.record
-        r.time_s.append(state.time_s)
-        r.mission_time_s.append(t_m)
-        r.error_xy_m.append((state.position_ned[0] - ref.position_ned[0], state.position_ned[1] - ref.position_ned[1]))
-        r.wind_n.append(force)
-        r.true_wind_n.append(self._true_wind())
-
-    def _true_wind(self) -> tuple[float, float] | None:
-        nv = self.decoder.named_values
-        if TRUE_WIND_NAMES[0] in nv and TRUE_WIND_NAMES[1] in nv:
-            return (nv[TRUE_WIND_NAMES[0]][1], nv[TRUE_WIND_NAMES[1]][1])
-        return None
 
     def _altitude(self, state) -> float:
         ground_z = self._ground[2] if self._ground is not None else 0.0
@@ -750,60 +714,6 @@ class Supervisor:
             self._disarm_tx = self.vehicle.disarm()
         else:
             self._finish(True, "landed, still armed: disarm from the RC or ground station")
-
-    def _publish(self, state, force) -> None:
-        if state.time_s < self._next_publish_t:
-            return
-        self._next_publish_t = state.time_s + self.publish_period_s
-        ms = int(round(state.time_s * 1000.0))
-        self.vehicle.send_named_float(ms, "WIND_FX", force[0])
-        self.vehicle.send_named_float(ms, "WIND_FY", force[1])
-        self.vehicle.send_named_float(ms, "WIND_ALRM", float(int(self.alarm.level)))
-
-    def _row(self, sample, ref, setpoint, force) -> None:
-        if self.log is None:
-            return
-        st = sample.state
-        status = self.decoder.status
-        truth = self._true_wind()
-        cfx, cfy = self.ctl.wind_force_estimate_n
-        row = {
-            "time_s": st.time_s,
-            "state": self.state.value,
-            "mode": status.mode if status else "",
-            "armed": int(bool(status and status.armed)),
-            "commanding": int(setpoint is not None),
-            "x_m": st.position_ned[0],
-            "y_m": st.position_ned[1],
-            "z_m": st.position_ned[2],
-            "vx_m_s": st.velocity_ned[0],
-            "vy_m_s": st.velocity_ned[1],
-            "vz_m_s": st.velocity_ned[2],
-            "roll_rad": st.roll,
-            "pitch_rad": st.pitch,
-            "yaw_rad": st.yaw,
-            "wind_fx_n": force[0],
-            "wind_fy_n": force[1],
-            "wind_n": math.hypot(*force),
-            "ctl_wind_fx_n": cfx,
-            "ctl_wind_fy_n": cfy,
-            "alarm_level": int(self.alarm.level),
-            "thrust_scale": self.thrust.scale,
-        }
-        if ref is not None:
-            row.update(zip(("ref_x_m", "ref_y_m", "ref_z_m"), ref.position_ned))
-            row.update(zip(("ref_vx_m_s", "ref_vy_m_s", "ref_vz_m_s"), ref.velocity_ned))
-        if setpoint is not None:
-            row.update(
-                cmd_roll_rad=setpoint.roll,
-                cmd_pitch_rad=setpoint.pitch,
-                cmd_yaw_rad=setpoint.yaw,
-                cmd_thrust_n=setpoint.thrust_n,
-                cmd_thrust_normalized=setpoint.thrust_normalized,
-            )
-        if truth is not None:
-            row.update(true_wind_fx_n=truth[0], true_wind_fy_n=truth[1])
-        self.log.row(row)
 
     # --- link ----------------------------------------------------------------------------
 
