@@ -6,10 +6,13 @@ import math
 
 import pytest
 
+from stwind_companion import trajectory
+from stwind_companion.app import mission as mission_module
 from stwind_companion.app.flightlog import COLUMNS, FlightLog, read_cycles
 from stwind_companion.app.mission import MissionError, load_mission
 from stwind_companion.cli import main
 from stwind_companion.config import load_config
+from stwind_companion.registry import Registry
 
 
 @pytest.fixture
@@ -45,6 +48,27 @@ def test_waypoint_file_mission(config, tmp_path):
     assert traj.reference(2.0).position_ned == pytest.approx((3.0, 1.0, -2.0))
     assert traj.reference(2.0).velocity_ned == pytest.approx((1.0, 0.0, 0.0))
     assert traj.reference(100.0).position_ned == pytest.approx((5.0, 4.0, -3.0))
+
+
+def test_a_registered_mission_type_is_flown_from_a_file(config, tmp_path, monkeypatch):
+    """The extension point of docs/architecture.md#extension-points: one decorated function."""
+    types = Registry("mission type", MissionError)
+    for name in mission_module.MISSION_TYPES:
+        types.register(name, mission_module.MISSION_TYPES.get(name))
+    monkeypatch.setattr(mission_module, "MISSION_TYPES", types)  # this test's type stays in this test
+
+    @mission_module.mission_type("stay", by_name=False, defaults={"hold_s": 3.0}, required=("duration_s",))
+    def _stay(p, origin_ned, yaw):
+        return trajectory.Hover(duration_s=p["duration_s"] + p["hold_s"], yaw=yaw, origin_ned=origin_ned)
+
+    f = tmp_path / "stay.yaml"
+    f.write_text("type: stay\nduration_s: 7\n")
+    assert load_mission(config, str(f)).trajectory((0.0, 0.0, -2.0), 0.0).duration_s == pytest.approx(10.0)
+    f.write_text("type: stay\nhold_s: 1\n")
+    with pytest.raises(MissionError, match="a stay mission needs duration_s"):
+        load_mission(config, str(f))
+    with pytest.raises(MissionError, match="use one of hover, line, circle, figure8 or"):
+        load_mission(config, "stay")  # a file-only type has no config section to fly by name
 
 
 def test_file_overrides_a_builtin_type_partly(config, tmp_path):

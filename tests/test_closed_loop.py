@@ -89,3 +89,12 @@ def test_wind_ramp_alarm_and_landing_in_process():
     assert m.alarms == 1 and m.landed
     assert 0.0 < m.detection_delay_s <= CFG.alarm.alarm_hold_s + 1.0
     assert m.max_err < 0.5  # held position while the wind rose to the alarm and landed
+
+
+def test_scenarios_are_found_by_name_and_an_unknown_one_names_the_known():
+    from stwind_companion.simulation import SCENARIOS
+
+    assert SCENARIOS.names() == ("hover", "paper-circle", "paper-line", "wind-ramp", "calm")
+    assert all(get_scenario(name).name == name for name in SCENARIOS)
+    with pytest.raises(ValueError, match="unknown scenario 'gale'; known: hover, paper-circle, paper-line"):
+        get_scenario("gale")

@@ -1,6 +1,7 @@
 """Unit tests of the controller core: observer, laws, mapping, limits."""
 
 import math
+import typing
 
 import pytest
 from hypothesis import given, settings
@@ -8,6 +9,7 @@ from hypothesis import strategies as st
 
 from stwind_companion.config import CONTROLLER_NAMES, load_config
 from stwind_companion.control import (
+    CONTROLLERS,
     Reference,
     SuperTwistingDifferentiator,
     ThrustMapping,
@@ -20,6 +22,7 @@ from stwind_companion.control import (
 )
 from stwind_companion.control.laws import SlidingModeAxis
 from stwind_companion.frames import GRAVITY_M_S2
+from stwind_companion.registry import Registry
 
 CFG = load_config()
 GAINS_L3 = (3 * 3 ** (1 / 3), 1.5 * 3**0.5, 1.1 * 3)
@@ -171,8 +174,31 @@ def test_non_finite_input_gives_level_hover_command():
 
 
 def test_unknown_controller_name():
-    with pytest.raises(ValueError, match="unknown controller"):
+    with pytest.raises(ValueError, match="unknown controller 'lqr'; known: sta-observer, sta, adaptive-sta, pid"):
         make_controller("lqr", CFG)
+
+
+def test_the_controller_registry_is_what_the_config_accepts():
+    """config.py validates controller.name against its own list and Literal: the registry
+    must name the same controllers, in the same order (the CLI's choices)."""
+    hints = typing.get_type_hints(type(CFG.controller))
+    assert CONTROLLERS.names() == CONTROLLER_NAMES == typing.get_args(hints["name"])
+
+
+def test_a_registry_refuses_a_name_twice_and_keeps_the_order():
+    reg: Registry[int] = Registry("widget")
+    reg.register("b", 2)
+
+    @reg.register("a")
+    def one():
+        return 1
+
+    assert reg.names() == ("b", "a") and list(reg) == ["b", "a"] and "a" in reg and len(reg) == 2
+    assert reg.get("a") is one and reg["b"] == 2
+    with pytest.raises(ValueError, match="widget 'b' is already registered"):
+        reg.register("b", 3)
+    with pytest.raises(ValueError, match="unknown widget 'c'; known: b, a"):
+        reg.get("c")
 
 
 def test_only_observer_controllers_report_a_wind_estimate():

@@ -6,7 +6,13 @@ cmd = ctl.update(state, ref, dt)       # AttitudeThrustCommand (rad, N)
 ctl.wind_force_estimate_n              # (Fx, Fy) N, NED
 """
 
-from stwind_companion.control.controllers import OuterLoopController, make_controller, tilt_limited_attitude
+from stwind_companion.control.controllers import (
+    CONTROLLERS,
+    ControllerRecipe,
+    OuterLoopController,
+    make_controller,
+    tilt_limited_attitude,
+)
 from stwind_companion.control.observer import (
     SuperTwistingDifferentiator,
     WindEstimate,
@@ -17,7 +23,9 @@ from stwind_companion.control.thrust import ThrustMapping, ThrustScaleEstimator
 from stwind_companion.control.types import AttitudeThrustCommand, Reference, VehicleState
 
 __all__ = [
+    "CONTROLLERS",
     "AttitudeThrustCommand",
+    "ControllerRecipe",
     "OuterLoopController",
     "Reference",
     "SuperTwistingDifferentiator",

@@ -2,7 +2,8 @@
 
 :class:`OuterLoopController` composes three per-axis laws (:mod:`.laws`), an optional
 :class:`~stwind_companion.control.observer.WindObserver` and the acceleration-to-attitude
-mapping of docs/method.md#tilt-limit. The five named controllers differ only in which laws they use and
+mapping of docs/method.md#tilt-limit. The five named controllers (each a
+:class:`ControllerRecipe` in :data:`CONTROLLERS`) differ only in which laws they use and
 whether the observer's estimate is fed to the horizontal laws:
 
 | name           | x, y laws                  | z law              | observer used |
@@ -23,11 +24,15 @@ from __future__ import annotations
 
 import collections
 import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
 
 from stwind_companion.control.laws import AdaptiveGains, PidAxis, SlidingModeAxis
 from stwind_companion.control.observer import WindObserver, thrust_acceleration_xy
 from stwind_companion.control.types import MAX_GAP_S, MIN_THRUST_COSINE, AttitudeThrustCommand, Reference, VehicleState
 from stwind_companion.frames import GRAVITY_M_S2
+from stwind_companion.registry import Registry
 
 PREDICTION_STEP_S = 0.005
 """Integration step of the latency prediction (s)."""
@@ -284,6 +289,19 @@ def _reference_finite(ref: Reference) -> bool:
     return all(math.isfinite(v) for v in (*ref.position_ned, *ref.velocity_ned, *ref.acceleration_ned, ref.yaw))
 
 
+@dataclass(frozen=True)
+class ControllerRecipe:
+    """What a named controller is made of: its three per-axis laws (x, y, z) built from
+    the config, and whether the wind observer's estimate is fed to the x, y laws."""
+
+    laws: Callable[[Any], tuple[Any, Any, Any]]
+    use_observer: bool
+
+
+CONTROLLERS: Registry[ControllerRecipe] = Registry("controller")
+"""The named controllers (the table in the module docstring), in the order listed."""
+
+
 def _sliding_laws(config) -> tuple[SlidingModeAxis, SlidingModeAxis, SlidingModeAxis]:
     h, z = config.controller.horizontal, config.controller.altitude
     x = SlidingModeAxis(h.kp, h.k1, 2.0 / 3.0, h.k2, 1.0 / 3.0, h.sat_eps_m_s)
@@ -297,6 +315,11 @@ def _adaptive_law(g) -> SlidingModeAxis:
     return SlidingModeAxis(g.lambda_, 0.0, 0.5, 0.0, 0.0, g.sat_eps_m_s, adaptive=gains)
 
 
+def _adaptive_laws(config) -> tuple[SlidingModeAxis, SlidingModeAxis, SlidingModeAxis]:
+    a = config.controller.adaptive_sta
+    return _adaptive_law(a.x), _adaptive_law(a.y), _adaptive_law(a.z)
+
+
 def _pid_laws(config) -> tuple[PidAxis, PidAxis, PidAxis]:
     p = config.controller.pid
     x = PidAxis(p.pos_xy_p, p.vel_xy_p, p.vel_xy_i, p.vel_xy_d, p.vel_xy_imax_m_s2, p.vel_xy_filter_hz)
@@ -305,19 +328,15 @@ def _pid_laws(config) -> tuple[PidAxis, PidAxis, PidAxis]:
     return x, y, z
 
 
-def make_controller(name: str, config) -> OuterLoopController:
-    """Build a named controller from a loaded config."""
-    if name in ("sta-observer", "sta"):
-        laws = _sliding_laws(config)
-    elif name == "adaptive-sta":
-        a = config.controller.adaptive_sta
-        laws = (_adaptive_law(a.x), _adaptive_law(a.y), _adaptive_law(a.z))
-    elif name in ("pid", "pid-observer"):
-        laws = _pid_laws(config)
-    else:
-        from stwind_companion.config import CONTROLLER_NAMES
+CONTROLLERS.register("sta-observer", ControllerRecipe(_sliding_laws, use_observer=True))
+CONTROLLERS.register("sta", ControllerRecipe(_sliding_laws, use_observer=False))
+CONTROLLERS.register("adaptive-sta", ControllerRecipe(_adaptive_laws, use_observer=False))
+CONTROLLERS.register("pid", ControllerRecipe(_pid_laws, use_observer=False))
+CONTROLLERS.register("pid-observer", ControllerRecipe(_pid_laws, use_observer=True))
 
-        raise ValueError(f"unknown controller {name!r}; known: {', '.join(CONTROLLER_NAMES)}")
-    with_observer = name in ("sta-observer", "pid-observer")
-    observer = WindObserver.from_config(config) if with_observer else None
-    return OuterLoopController(name, config, *laws, observer=observer, use_observer=with_observer)
+
+def make_controller(name: str, config) -> OuterLoopController:
+    """Build a named controller from a loaded config (ValueError naming the known ones)."""
+    recipe = CONTROLLERS.get(name)
+    observer = WindObserver.from_config(config) if recipe.use_observer else None
+    return OuterLoopController(name, config, *recipe.laws(config), observer=observer, use_observer=recipe.use_observer)

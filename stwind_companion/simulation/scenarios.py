@@ -12,6 +12,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 from stwind_companion import trajectory
+from stwind_companion.registry import Registry
 from stwind_companion.trajectory import Trajectory
 
 WIND_DIRECTION_NED = (0.0, 1.0)
@@ -63,66 +64,66 @@ class Scenario:
 
 START = (0.0, 0.0, -2.0)
 
-SCENARIOS: dict[str, Scenario] = {
-    s.name: s
-    for s in (
-        Scenario(
-            "hover",
-            "hold (0,0,-2); force of --wind N along +y ramped in over 2 s from t = 5 s",
-            lambda: trajectory.Hover(duration_s=30.0, origin_ned=START),
-            lambda w: WindSpec("force_ramp", w, start_s=5.0, ramp_s=2.0),
-            30.0,
-            noise_default=False,
-            default_wind_n=5.0,
-        ),
-        Scenario(
-            "paper-circle",
-            "circle R 3 m, period 20 s; force of --wind N along +y ramped 0 -> full over 2 s from t = 5 s",
-            lambda: trajectory.Circle(radius_m=3.0, period_s=20.0, duration_s=40.0, origin_ned=START),
-            lambda w: WindSpec("force_ramp", w, start_s=5.0, ramp_s=2.0),
-            40.0,
-            noise_default=False,
-            default_wind_n=5.0,
-            paper="Fig. 3-4, Table V",
-        ),
-        Scenario(
-            "paper-line",
-            "(0,0,-1) -> (0,12,-1) at 0.3 m/s, then hold; 0.2 N mean wind along +y with turbulence; noise on",
-            lambda: trajectory.line((0.0, 0.0, 0.0), (0.0, 12.0, 0.0), 0.3, hold_s=5.0, origin_ned=(0.0, 0.0, -1.0)),
-            lambda w: WindSpec("air", w, turbulence=True),
-            45.0,
-            noise_default=True,
-            default_wind_n=0.2,
-            initial_position_ned=(0.0, 0.0, -1.0),
-            paper="Fig. 5-6, Table VI",
-        ),
-        Scenario(
-            "wind-ramp",
-            "hold (0,0,-2); force along +y ramping 0 -> 8 N over 40 s; lands on the wind alarm",
-            lambda: trajectory.Hover(duration_s=60.0, origin_ned=START),
-            lambda w: WindSpec("force_ramp", w, start_s=0.0, ramp_s=40.0),
-            60.0,
-            noise_default=False,
-            default_wind_n=8.0,
-            land_on_alarm=True,
-            paper="alarm",
-        ),
-        Scenario(
-            "calm",
-            "hold (0,0,-2); no wind; sensor noise on; 10 minutes (false alarms)",
-            lambda: trajectory.Hover(duration_s=600.0, origin_ned=START),
-            lambda w: WindSpec("force_ramp", w),
-            600.0,
-            noise_default=True,
-            default_wind_n=0.0,
-            paper="false alarms",
-        ),
-    )
-}
+SCENARIOS: Registry[Scenario] = Registry("scenario")
+"""The named scenarios (the CLI's ``--scenario`` choices); a new one is registered by its
+own name: ``SCENARIOS.register(s.name, s)``."""
+
+for _scenario in (
+    Scenario(
+        "hover",
+        "hold (0,0,-2); force of --wind N along +y ramped in over 2 s from t = 5 s",
+        lambda: trajectory.Hover(duration_s=30.0, origin_ned=START),
+        lambda w: WindSpec("force_ramp", w, start_s=5.0, ramp_s=2.0),
+        30.0,
+        noise_default=False,
+        default_wind_n=5.0,
+    ),
+    Scenario(
+        "paper-circle",
+        "circle R 3 m, period 20 s; force of --wind N along +y ramped 0 -> full over 2 s from t = 5 s",
+        lambda: trajectory.Circle(radius_m=3.0, period_s=20.0, duration_s=40.0, origin_ned=START),
+        lambda w: WindSpec("force_ramp", w, start_s=5.0, ramp_s=2.0),
+        40.0,
+        noise_default=False,
+        default_wind_n=5.0,
+        paper="Fig. 3-4, Table V",
+    ),
+    Scenario(
+        "paper-line",
+        "(0,0,-1) -> (0,12,-1) at 0.3 m/s, then hold; 0.2 N mean wind along +y with turbulence; noise on",
+        lambda: trajectory.line((0.0, 0.0, 0.0), (0.0, 12.0, 0.0), 0.3, hold_s=5.0, origin_ned=(0.0, 0.0, -1.0)),
+        lambda w: WindSpec("air", w, turbulence=True),
+        45.0,
+        noise_default=True,
+        default_wind_n=0.2,
+        initial_position_ned=(0.0, 0.0, -1.0),
+        paper="Fig. 5-6, Table VI",
+    ),
+    Scenario(
+        "wind-ramp",
+        "hold (0,0,-2); force along +y ramping 0 -> 8 N over 40 s; lands on the wind alarm",
+        lambda: trajectory.Hover(duration_s=60.0, origin_ned=START),
+        lambda w: WindSpec("force_ramp", w, start_s=0.0, ramp_s=40.0),
+        60.0,
+        noise_default=False,
+        default_wind_n=8.0,
+        land_on_alarm=True,
+        paper="alarm",
+    ),
+    Scenario(
+        "calm",
+        "hold (0,0,-2); no wind; sensor noise on; 10 minutes (false alarms)",
+        lambda: trajectory.Hover(duration_s=600.0, origin_ned=START),
+        lambda w: WindSpec("force_ramp", w),
+        600.0,
+        noise_default=True,
+        default_wind_n=0.0,
+        paper="false alarms",
+    ),
+):
+    SCENARIOS.register(_scenario.name, _scenario)
 
 
 def get_scenario(name: str) -> Scenario:
-    try:
-        return SCENARIOS[name]
-    except KeyError:
-        raise ValueError(f"unknown scenario {name!r}; known: {', '.join(SCENARIOS)}") from None
+    """The scenario registered as ``name`` (ValueError naming the known ones)."""
+    return SCENARIOS.get(name)
