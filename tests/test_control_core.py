@@ -20,7 +20,7 @@ from stwind_companion.control import (
     thrust_acceleration_xy,
     tilt_limited_attitude,
 )
-from stwind_companion.control.laws import SlidingModeAxis
+from stwind_companion.control.laws import Law, SlidingModeAxis
 from stwind_companion.frames import GRAVITY_M_S2
 from stwind_companion.registry import Registry
 
@@ -183,6 +183,12 @@ def test_the_controller_registry_is_what_the_config_accepts():
     must name the same controllers, in the same order (the CLI's choices)."""
     hints = typing.get_type_hints(type(CFG.controller))
     assert CONTROLLERS.names() == CONTROLLER_NAMES == typing.get_args(hints["name"])
+
+
+def test_every_controller_is_three_laws():
+    for name in CONTROLLERS:
+        ctl = make_controller(name, CFG)
+        assert all(isinstance(law, Law) for law in (ctl.x_law, ctl.y_law, ctl.z_law)), name
 
 
 def test_a_registry_refuses_a_name_twice_and_keeps_the_order():

@@ -13,6 +13,7 @@ from stwind_companion.control.controllers import (
     make_controller,
     tilt_limited_attitude,
 )
+from stwind_companion.control.laws import Law
 from stwind_companion.control.observer import (
     SuperTwistingDifferentiator,
     WindEstimate,
@@ -26,6 +27,7 @@ __all__ = [
     "CONTROLLERS",
     "AttitudeThrustCommand",
     "ControllerRecipe",
+    "Law",
     "OuterLoopController",
     "Reference",
     "SuperTwistingDifferentiator",

@@ -1,6 +1,6 @@
 """The outer-loop controllers, all one mechanism (docs/method.md#horizontal-law, docs/method.md#baselines).
 
-:class:`OuterLoopController` composes three per-axis laws (:mod:`.laws`), an optional
+:class:`OuterLoopController` composes three per-axis laws (:class:`~.laws.Law`), an optional
 :class:`~stwind_companion.control.observer.WindObserver` and the acceleration-to-attitude
 mapping of docs/method.md#tilt-limit. The five named controllers (each a
 :class:`ControllerRecipe` in :data:`CONTROLLERS`) differ only in which laws they use and
@@ -28,7 +28,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
-from stwind_companion.control.laws import AdaptiveGains, PidAxis, SlidingModeAxis
+from stwind_companion.control.laws import AdaptiveGains, Law, PidAxis, SlidingModeAxis
 from stwind_companion.control.observer import WindObserver, thrust_acceleration_xy
 from stwind_companion.control.types import MAX_GAP_S, MIN_THRUST_COSINE, AttitudeThrustCommand, Reference, VehicleState
 from stwind_companion.frames import GRAVITY_M_S2
@@ -91,7 +91,16 @@ def limit_axis_step(
 class OuterLoopController:
     """Position/velocity tracking -> attitude target and collective thrust."""
 
-    def __init__(self, name: str, config, x_law, y_law, z_law, observer: WindObserver | None, use_observer: bool):
+    def __init__(
+        self,
+        name: str,
+        config,
+        x_law: Law,
+        y_law: Law,
+        z_law: Law,
+        observer: WindObserver | None,
+        use_observer: bool,
+    ):
         self.name = name
         self.mass_kg = config.vehicle.mass_kg
         limits = config.limits
@@ -294,7 +303,7 @@ class ControllerRecipe:
     """What a named controller is made of: its three per-axis laws (x, y, z) built from
     the config, and whether the wind observer's estimate is fed to the x, y laws."""
 
-    laws: Callable[[Any], tuple[Any, Any, Any]]
+    laws: Callable[[Any], tuple[Law, Law, Law]]
     use_observer: bool
 
 

@@ -1,6 +1,7 @@
 """Per-axis outer-loop laws: each turns tracking errors into an acceleration command.
 
-One interface serves every axis and every controller:
+Every law implements :class:`Law` (structurally: no base class), so every axis of every
+controller is driven the same way:
 
     a_cmd = law.command(e_p, e_v, a_r, comp)   # no state change
     law.advance(dt, frozen)                    # integrate (skipped while saturated)
@@ -31,8 +32,60 @@ the Shtessel-Taleb-Plestan adaptation (``adaptive-sta``).
 from __future__ import annotations
 
 import math
+from typing import Protocol, runtime_checkable
 
 from stwind_companion.control.smc import sign, switch
+
+
+@runtime_checkable
+class Law(Protocol):
+    """One axis of the outer loop: tracking errors in, an acceleration command out.
+
+    The extension point for a new control law (docs/architecture.md#extension-points):
+    a class with these members is a law; :class:`~stwind_companion.control.controllers.OuterLoopController`
+    drives three of them (x north, y east, z down; NED), and a
+    :class:`~stwind_companion.control.controllers.ControllerRecipe` names the three.
+
+    Inputs, per axis and per telemetry sample (SI):
+
+    - ``e_p = p - p_r`` (m) and ``e_v = v - v_r`` (m/s): the position and velocity errors
+      (of the latency-predicted state where latency compensation is on);
+    - ``a_r`` (m/s^2): the reference acceleration, the feed-forward;
+    - ``comp`` (m/s^2): the disturbance acceleration to cancel: the wind observer's z1 on
+      x and y for the ``*-observer`` controllers, else 0 (and always 0 on z);
+    - ``dt`` (s): vehicle time since the previous sample, 0 across a gap (nothing to
+      integrate); ``frozen``: the tilt or thrust limit cut this sample's command.
+
+    Output: :meth:`command`'s acceleration (m/s^2, NED, gravity not included: on z the
+    controller makes T = m (g - a_z) / (cos phi cos theta)), before the limits.
+
+    Each sample the controller calls :meth:`command` once, then :meth:`advance` once;
+    :meth:`initialise` replaces :meth:`reset` where the vehicle's state is known.
+    """
+
+    @property
+    def sigma(self) -> float:
+        """The law's sliding variable (or its counterpart, m/s) from the last :meth:`command`, for the logs."""
+        ...
+
+    def reset(self) -> None:
+        """Forget every integral and filter: the next command starts afresh."""
+        ...
+
+    def command(self, e_p: float, e_v: float, a_r: float, comp: float) -> float:
+        """The acceleration command (m/s^2) for this sample; no state change but :attr:`sigma`."""
+        ...
+
+    def initialise(self, a_now: float, e_p: float, e_v: float, a_r: float, comp: float) -> None:
+        """Bumpless start: reset, then set the integral so that ``command(e_p, e_v, a_r, comp)``
+        returns ``a_now`` (m/s^2), the acceleration the vehicle is already flying (as far
+        as an integral limit, where the law has one, allows)."""
+        ...
+
+    def advance(self, dt: float, frozen: bool) -> None:
+        """Integrate over ``dt`` (s) after this sample's :meth:`command`; integrators hold
+        while ``frozen`` (anti-windup)."""
+        ...
 
 
 class AdaptiveGains:
