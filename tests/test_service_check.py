@@ -20,7 +20,7 @@ from sitl.config import load_sitl_config
 from sitl.server import FakeAutopilot, free_port
 from stwind_companion.cli import main
 from stwind_companion.config import load_config
-from stwind_companion.service import check as check_module
+from stwind_companion.service import check_autopilot
 from stwind_companion.service.check import FAIL, INFO, PASS, CheckReport, run_check
 
 SPEEDUP = 10.0
@@ -355,7 +355,7 @@ class _Params:
 def test_profile_against_the_autopilots_hover_throttle(hover, status, text):
     """A hover throttle implying thrust-to-weight < 1.2 contradicts the profile: FAIL with the fix."""
     report = CheckReport("test")
-    check_module._profile(report, load_config(), _Params(MOT_THST_HOVER=hover, MOT_THST_EXPO=0.65))
+    check_autopilot.profile(report, load_config(), _Params(MOT_THST_HOVER=hover, MOT_THST_EXPO=0.65))
     item = report.item("vehicle profile")
     assert item.status == status and text in item.detail, item
     if status == FAIL:
