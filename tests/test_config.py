@@ -11,6 +11,28 @@ from stwind_companion.config import ConfigError, config_dir, load_config, replac
 from stwind_companion.frames import GRAVITY_M_S2
 
 
+def test_every_section_field_is_required():
+    """config/default.yaml is the one source of defaults: no schema field has its own
+    (the root's source_files is set by the loader), and every section is exported."""
+    import dataclasses
+    import typing
+
+    from stwind_companion import config
+
+    def sections(cls):
+        yield cls
+        for tp in typing.get_type_hints(cls).values():
+            if dataclasses.is_dataclass(tp):
+                yield from sections(tp)
+
+    found = set(sections(config.Config))
+    assert len(found) == 27 and {getattr(config, c.__name__) for c in found} == found
+    for cls in found:
+        for f in dataclasses.fields(cls):
+            if (cls, f.name) != (config.Config, "source_files"):
+                assert (f.default, f.default_factory) == (dataclasses.MISSING, dataclasses.MISSING), (cls, f.name)
+
+
 def test_defaults_load_with_paper_vehicle():
     cfg = load_config()
     assert cfg.vehicle.mass_kg == 1.05
