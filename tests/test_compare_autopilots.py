@@ -61,8 +61,8 @@ def test_table_shows_both_autopilots_and_their_ratio():
         },
         "ramp": {"fake": {"alarm_delay_s": 1.1}, "real": {"alarm_delay_s": 1.0}},
     }
-    compare._add_ratios(results["winds"]["5"])
-    compare._add_ratios(results["ramp"])
+    compare.add_ratios(results["winds"]["5"])
+    compare.add_ratios(results["ramp"])
     table = compare.format_table(results)
     steady = next(line for line in table.splitlines() if "steady RMSE" in line).split()
     assert steady[-3:] == ["100.000", "200.000", "0.50"]
