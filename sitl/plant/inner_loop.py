@@ -1,14 +1,14 @@
 """The autopilot's inner loop in the simulator: attitude target + throttle -> motors (docs/method.md#plant).
 
-Two attitude controllers behind one interface, ``torque(q_desired, rate_ff, q_body, gyro,
-limits) -> (tau_x, tau_y, tau_z)`` (N m, FRD), chosen by ``sim.inner_loop``:
+Two attitude controllers with one signature, ``torque(state, params, q_body, gyro) ->
+(tau_x, tau_y, tau_z)`` (N m, FRD), chosen by ``sim.inner_loop``:
 
-- ``ardupilot`` (:class:`ArduCopterAttitudeController`): ArduCopter's AC_AttitudeControl
+- ``ardupilot`` (:func:`ardupilot_torque`): ArduCopter's AC_AttitudeControl
   (docs/arducopter.md#attitude-and-position-controllers): input shaping of the target with ATC_INPUT_TC and the
   acceleration limits, angle P through ``sqrt_controller``, body-rate feed-forward, then
   AC_PID rate loops on the gyro whose outputs, normalised to [-1, 1], are scaled to the
   vehicle's full differential authority (:attr:`Mixer.max_torque_n_m`).
-- ``paper-sta`` (:class:`PaperStaAttitudeController`): the paper's super-twisting
+- ``paper-sta`` (:func:`paper_sta_torque`): the paper's super-twisting
   attitude laws (eqs. 30 and 37, gains Table II).
 
 :class:`InnerLoop` holds the target (as GUIDED's ``input_quaternion`` does), runs the
@@ -16,6 +16,10 @@ chosen controller every physics step (ArduCopter's 400 Hz loop), mixes with roll
 priority and linearises the thrust with ``apply_thrust_curve`` so a normalised collective
 throttle t yields t * T_max (docs/method.md#thrust-mapping). Angle boost is the autopilot's business: the
 throttle given here is the final, boosted value.
+
+The loop's state (target, shaped target, rate-loop filters and integrators, the mixer's
+last limits) is one state vector and its constants one parameter vector, stepped by
+kernels (:mod:`sitl.plant.jit`), so the quadrotor's compiled physics step runs it too.
 """
 
 from __future__ import annotations
@@ -23,9 +27,9 @@ from __future__ import annotations
 import math
 
 from sitl.config import ArduAttitudeGains, PaperAttitudeGains, SitlConfig
-from sitl.plant.motors import NO_LIMITS, Mixer, MixerLimits, ThrustCurve
+from sitl.plant.jit import floats, kernel, state_vector
+from sitl.plant.motors import Mixer, MixerLimits, ThrustCurve, mixer_motor_thrusts, thrust_actuator
 from stwind_companion import frames
-from stwind_companion.control.smc import switch
 
 # ArduCopter AC_AttitudeControl constants (AC_AttitudeControl.h).
 _RP_CONTROLLER_ACCEL_MIN = math.radians(40.0)  # AC_ATTITUDE_ACCEL_RP_CONTROLLER_MIN_RADSS
@@ -34,7 +38,37 @@ _Y_CONTROLLER_ACCEL_MIN = math.radians(10.0)  # AC_ATTITUDE_ACCEL_Y_CONTROLLER_M
 _Y_CONTROLLER_ACCEL_MAX = math.radians(120.0)  # AC_ATTITUDE_ACCEL_Y_CONTROLLER_MAX_RADSS
 _THRUST_ERROR_ANGLE = math.radians(30.0)  # AC_ATTITUDE_THRUST_ERROR_ANGLE
 
+# The quaternion helpers of frames, compiled with the kernels that call them.
+_qmul = kernel(frames.quaternion_multiply)
+_qconj = kernel(frames.quaternion_conjugate)
+_rotvec = kernel(frames.rotation_vector_from_quaternion)
+_qfromrv = kernel(frames.quaternion_from_rotation_vector)
+_rotate = kernel(frames.rotate_vector)
+_wrap_pi = kernel(frames.wrap_pi)
 
+# The loop's state vector: the desired attitude (w, x, y, z) and body rates (rad/s) and
+# the collective throttle (GUIDED's target); the shaped target attitude and its angular
+# velocity (input shaping); per rate loop (roll, pitch, yaw) AC_PID's filtered target,
+# error, derivative, integrator and its "fresh" flag; the paper laws' three integrals;
+# the mixer's limits of the last step (roll/pitch, yaw, throttle lower, upper; 0/1).
+DESIRED_Q, DESIRED_RATES, THROTTLE, TARGET_Q, TARGET_RATES = 0, 4, 7, 8, 12
+PID, PID_STATE = 15, 5
+STA_INTEGRAL, LIMITS = 30, 33
+STATE_SIZE = 37
+# The parameter vector: dt; the controller (0 ardupilot, 1 paper-sta); input shaping's P
+# and acceleration limits; angle P; the angle controller's acceleration limits; the rate
+# limit; per rate loop kp, ki, kd, imax and the target, error, derivative filter gains;
+# the full torques (N m); the paper laws' inertia, lambda, K1, K2, boundary layer;
+# the thrust linearization's constants; T_max and the rotor's F_max (N).
+DT, KIND, INPUT_P, SHAPE_ACC, ANGLE_P, CTRL_ACC, RATE_MAX = 0, 1, 2, 3, 6, 9, 12
+PID_GAINS, PID_GAIN_SIZE = 13, 7
+MAX_TORQUE, INERTIA, LAMBDA, K1, K2, EPS = 34, 37, 40, 43, 46, 49
+LINEARIZATION, MAX_THRUST, MOTOR_THRUST_MAX = 50, 53, 54
+PARAMS_SIZE = 55
+ARDUPILOT, PAPER_STA = 0.0, 1.0
+
+
+@kernel
 def sqrt_controller(error: float, p: float, second_ord_lim: float, dt: float) -> float:
     """ArduPilot's ``sqrt_controller`` (AP_Math/control.cpp): P near zero, sqrt beyond.
 
@@ -58,14 +92,35 @@ def sqrt_controller(error: float, p: float, second_ord_lim: float, dt: float) ->
     return bound if rate > bound else (-bound if rate < -bound else rate)
 
 
+@kernel
 def _clamp(x: float, lo: float, hi: float) -> float:
     return lo if x < lo else (hi if x > hi else x)
 
 
+@kernel
 def _normalized(q) -> tuple[float, float, float, float]:
     w, x, y, z = q
     n = 1.0 / math.sqrt(w * w + x * x + y * y + z * z)
     return (w * n, x * n, y * n, z * n)
+
+
+@kernel
+def _euler(q) -> tuple[float, float, float]:
+    """frames.euler_from_quaternion, which numba cannot compile (it converts with float())."""
+    w, x, y, z = q
+    roll = math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
+    pitch = math.asin(max(-1.0, min(1.0, 2.0 * (w * y - z * x))))
+    yaw = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+    return roll, pitch, yaw
+
+
+@kernel
+def _switch(x: float, eps: float) -> float:
+    """control.smc.switch (sgn, or sat(x / eps) with a boundary layer), which numba cannot call."""
+    if eps > 0.0:
+        u = x / eps
+        return 1.0 if u > 1.0 else (-1.0 if u < -1.0 else u)
+    return 1.0 if x > 0.0 else (-1.0 if x < 0.0 else 0.0)
 
 
 def _filter_alpha(dt: float, cutoff_hz: float) -> float:
@@ -76,71 +131,49 @@ def _filter_alpha(dt: float, cutoff_hz: float) -> float:
     return dt / (dt + rc)
 
 
-class RatePid:
-    """ArduPilot's AC_PID as the rate loops use it (``update_all``), at a fixed dt.
+@kernel
+def _quaternion(s, at: int) -> tuple[float, float, float, float]:
+    return (s[at], s[at + 1], s[at + 2], s[at + 3])
+
+
+@kernel
+def rate_pid(s, p, axis: int, target: float, measurement: float, limit: bool) -> float:
+    """ArduPilot's AC_PID as the rate loops use it (``update_all``) at the loop's fixed dt.
 
     Target filter (FLTT), error filter (FLTE), derivative of the filtered error with its
     own filter (FLTD), integrator clamped to IMAX that may only shrink while the mixer
     reports this axis saturated.
     """
-
-    __slots__ = (
-        "kp",
-        "ki",
-        "kd",
-        "imax",
-        "dt",
-        "_t_alpha",
-        "_e_alpha",
-        "_d_alpha",
-        "target",
-        "error",
-        "derivative",
-        "integrator",
-        "_fresh",
-    )
-
-    def __init__(
-        self,
-        kp: float,
-        ki: float,
-        kd: float,
-        imax: float,
-        dt: float,
-        target_filter_hz: float,
-        error_filter_hz: float,
-        derivative_filter_hz: float,
-    ):
-        self.kp, self.ki, self.kd, self.imax, self.dt = kp, ki, kd, imax, dt
-        self._t_alpha = _filter_alpha(dt, target_filter_hz)
-        self._e_alpha = _filter_alpha(dt, error_filter_hz)
-        self._d_alpha = _filter_alpha(dt, derivative_filter_hz)
-        self.reset()
-
-    def reset(self) -> None:
-        self.target = self.error = self.derivative = self.integrator = 0.0
-        self._fresh = True
-
-    def update(self, target: float, measurement: float, limit: bool) -> float:
-        if self._fresh:  # AC_PID's _reset_filter: start the filters on this sample
-            self._fresh = False
-            self.target = target
-            self.error = target - measurement
-            self.derivative = 0.0
-        else:
-            error_last = self.error
-            self.target += self._t_alpha * (target - self.target)
-            self.error += self._e_alpha * ((self.target - measurement) - self.error)
-            self.derivative += self._d_alpha * ((self.error - error_last) / self.dt - self.derivative)
-        e = self.error
-        i = self.integrator
-        if not limit or (i > 0.0 and e < 0.0) or (i < 0.0 and e > 0.0):
-            i += e * self.ki * self.dt
-            self.integrator = i = _clamp(i, -self.imax, self.imax)
-        return self.kp * e + i + self.kd * self.derivative
+    k = PID + PID_STATE * axis
+    g = PID_GAINS + PID_GAIN_SIZE * axis
+    dt = p[DT]
+    if s[k + 4] != 0.0:  # AC_PID's _reset_filter: start the filters on this sample
+        s[k + 4] = 0.0
+        s[k] = target
+        s[k + 1] = target - measurement
+        s[k + 2] = 0.0
+    else:
+        error_last = s[k + 1]
+        s[k] += p[g + 4] * (target - s[k])
+        s[k + 1] += p[g + 5] * ((s[k] - measurement) - s[k + 1])
+        s[k + 2] += p[g + 6] * ((s[k + 1] - error_last) / dt - s[k + 2])
+    e = s[k + 1]
+    i = s[k + 3]
+    if not limit or (i > 0.0 and e < 0.0) or (i < 0.0 and e > 0.0):
+        i += e * p[g + 1] * dt
+        i = _clamp(i, -p[g + 3], p[g + 3])
+        s[k + 3] = i
+    return p[g] * e + i + p[g + 2] * s[k + 2]
 
 
-class ArduCopterAttitudeController:
+@kernel
+def _shaped_rate(err: float, ff: float, prev: float, acc: float, input_p: float, dt: float, rmax: float) -> float:
+    desired = _clamp(ff + sqrt_controller(err, input_p, acc, dt), -rmax, rmax)
+    return _clamp(desired, prev - acc * dt, prev + acc * dt)
+
+
+@kernel
+def ardupilot_torque(s, p, q_body, gyro) -> tuple[float, float, float]:
     """AC_AttitudeControl_Multi, simplified where noted (reference section 8).
 
     Per step:
@@ -158,78 +191,57 @@ class ArduCopterAttitudeController:
     q_body^-1 q_target, which equals that split to first order and differs only for
     large simultaneous tilt and heading errors.
     """
-
-    def __init__(self, gains: ArduAttitudeGains, max_torque_n_m: tuple[float, float, float], dt: float):
-        self.dt = dt
-        self.max_torque_n_m = max_torque_n_m
-        self.input_p = 1.0 / max(gains.input_tc_s, 0.01)
-        rp_acc = math.radians(gains.accel_max_deg_s2)
-        y_acc = math.radians(gains.yaw_accel_max_deg_s2)
-        self.shaping_accel = (rp_acc, rp_acc, y_acc)
-        self.angle_p = (gains.angle_p, gains.angle_p, gains.yaw_angle_p)
-        rp_ctrl = _clamp(0.5 * rp_acc, _RP_CONTROLLER_ACCEL_MIN, _RP_CONTROLLER_ACCEL_MAX)
-        y_ctrl = _clamp(0.5 * y_acc, _Y_CONTROLLER_ACCEL_MIN, _Y_CONTROLLER_ACCEL_MAX)
-        self.controller_accel = (rp_ctrl, rp_ctrl, y_ctrl)
-        self.rate_max = math.radians(gains.rate_max_deg_s)
-        f = gains.rate_filter_hz
-        self.pids = (
-            RatePid(gains.rate_p, gains.rate_i, gains.rate_d, gains.rate_imax, dt, f, 0.0, f),
-            RatePid(gains.rate_p, gains.rate_i, gains.rate_d, gains.rate_imax, dt, f, 0.0, f),
-            RatePid(gains.yaw_rate_p, gains.yaw_rate_i, 0.0, gains.yaw_rate_imax, dt, f, gains.yaw_rate_filter_hz, 0.0),
-        )
-        self.target_quaternion = (1.0, 0.0, 0.0, 0.0)
-        self.target_rates = (0.0, 0.0, 0.0)  # shaped target angular velocity, target frame
-
-    def reset(self, q_body) -> None:
-        """Relax onto the current attitude (ArduCopter's ``relax_attitude_controllers``)."""
-        self.target_quaternion = tuple(q_body)
-        self.target_rates = (0.0, 0.0, 0.0)
-        for pid in self.pids:
-            pid.reset()
-
-    def torque(self, q_desired, rate_ff, q_body, gyro, limits: MixerLimits) -> tuple[float, float, float]:
-        dt, rmax = self.dt, self.rate_max
-        qt = self.target_quaternion
-        # 1. Input shaping toward the desired attitude.
-        q_shape = frames.quaternion_multiply(frames.quaternion_conjugate(qt), q_desired)
-        shape_err = frames.rotation_vector_from_quaternion(q_shape)
-        ff = frames.rotate_vector(q_shape, rate_ff)
-        shaped = []
-        for err, ff_i, prev, acc in zip(shape_err, ff, self.target_rates, self.shaping_accel):
-            desired = _clamp(ff_i + sqrt_controller(err, self.input_p, acc, dt), -rmax, rmax)
-            shaped.append(_clamp(desired, prev - acc * dt, prev + acc * dt))
-        # 2. Angle loop on the error from the body to the (pre-update) target.
-        q_err = frames.quaternion_multiply(frames.quaternion_conjugate(q_body), qt)
-        ex, ey, ez = frames.rotation_vector_from_quaternion(q_err)
-        fx, fy, fz = frames.rotate_vector(q_err, shaped)
-        (px, py, pz), (ax, ay, az) = self.angle_p, self.controller_accel
-        rx = sqrt_controller(ex, px, ax, dt)
-        ry = sqrt_controller(ey, py, ay, dt)
-        rz = sqrt_controller(ez, pz, az, dt)
-        tilt_err = math.hypot(ex, ey)
-        if tilt_err <= _THRUST_ERROR_ANGLE:
-            rx, ry, rz = rx + fx, ry + fy, rz + fz
-        elif tilt_err <= 2.0 * _THRUST_ERROR_ANGLE:
-            k = 1.0 - (tilt_err - _THRUST_ERROR_ANGLE) / _THRUST_ERROR_ANGLE
-            rx, ry = rx + k * fx, ry + k * fy
-            rz = gyro[2] * (1.0 - k) + (rz + fz) * k
-        else:  # upright first: hold the current yaw rate
-            rz = gyro[2]
-        # Advance the target by its angular velocity.
-        dq = frames.quaternion_from_rotation_vector((shaped[0] * dt, shaped[1] * dt, shaped[2] * dt))
-        self.target_quaternion = _normalized(frames.quaternion_multiply(qt, dq))
-        self.target_rates = tuple(shaped)
-        # 3. Rate loops -> normalised outputs -> torques.
-        pr, pp, py_ = self.pids
-        lim_rp = limits.roll_pitch
-        ur = _clamp(pr.update(_clamp(rx, -rmax, rmax), gyro[0], lim_rp), -1.0, 1.0)
-        up = _clamp(pp.update(_clamp(ry, -rmax, rmax), gyro[1], lim_rp), -1.0, 1.0)
-        uy = _clamp(py_.update(_clamp(rz, -rmax, rmax), gyro[2], limits.yaw), -1.0, 1.0)
-        mx, my, mz = self.max_torque_n_m
-        return (ur * mx, up * my, uy * mz)
+    dt, rmax, input_p = p[DT], p[RATE_MAX], p[INPUT_P]
+    qt = _quaternion(s, TARGET_Q)
+    # 1. Input shaping toward the desired attitude.
+    q_shape = _qmul(_qconj(qt), _quaternion(s, DESIRED_Q))
+    sex, sey, sez = _rotvec(q_shape)
+    ffx, ffy, ffz = _rotate(q_shape, (s[DESIRED_RATES], s[DESIRED_RATES + 1], s[DESIRED_RATES + 2]))
+    sx = _shaped_rate(sex, ffx, s[TARGET_RATES], p[SHAPE_ACC], input_p, dt, rmax)
+    sy = _shaped_rate(sey, ffy, s[TARGET_RATES + 1], p[SHAPE_ACC + 1], input_p, dt, rmax)
+    sz = _shaped_rate(sez, ffz, s[TARGET_RATES + 2], p[SHAPE_ACC + 2], input_p, dt, rmax)
+    # 2. Angle loop on the error from the body to the (pre-update) target.
+    q_err = _qmul(_qconj(q_body), qt)
+    ex, ey, ez = _rotvec(q_err)
+    fx, fy, fz = _rotate(q_err, (sx, sy, sz))
+    rx = sqrt_controller(ex, p[ANGLE_P], p[CTRL_ACC], dt)
+    ry = sqrt_controller(ey, p[ANGLE_P + 1], p[CTRL_ACC + 1], dt)
+    rz = sqrt_controller(ez, p[ANGLE_P + 2], p[CTRL_ACC + 2], dt)
+    tilt_err = math.hypot(ex, ey)
+    if tilt_err <= _THRUST_ERROR_ANGLE:
+        rx, ry, rz = rx + fx, ry + fy, rz + fz
+    elif tilt_err <= 2.0 * _THRUST_ERROR_ANGLE:
+        k = 1.0 - (tilt_err - _THRUST_ERROR_ANGLE) / _THRUST_ERROR_ANGLE
+        rx, ry = rx + k * fx, ry + k * fy
+        rz = gyro[2] * (1.0 - k) + (rz + fz) * k
+    else:  # upright first: hold the current yaw rate
+        rz = gyro[2]
+    # Advance the target by its angular velocity.
+    dq = _qfromrv((sx * dt, sy * dt, sz * dt))
+    s[TARGET_Q], s[TARGET_Q + 1], s[TARGET_Q + 2], s[TARGET_Q + 3] = _normalized(_qmul(qt, dq))
+    s[TARGET_RATES], s[TARGET_RATES + 1], s[TARGET_RATES + 2] = sx, sy, sz
+    # 3. Rate loops -> normalised outputs -> torques.
+    lim_rp, lim_yaw = s[LIMITS] != 0.0, s[LIMITS + 1] != 0.0
+    ur = _clamp(rate_pid(s, p, 0, _clamp(rx, -rmax, rmax), gyro[0], lim_rp), -1.0, 1.0)
+    up = _clamp(rate_pid(s, p, 1, _clamp(ry, -rmax, rmax), gyro[1], lim_rp), -1.0, 1.0)
+    uy = _clamp(rate_pid(s, p, 2, _clamp(rz, -rmax, rmax), gyro[2], lim_yaw), -1.0, 1.0)
+    return (ur * p[MAX_TORQUE], up * p[MAX_TORQUE + 1], uy * p[MAX_TORQUE + 2])
 
 
-class PaperStaAttitudeController:
+@kernel
+def _sta_axis(s, p, axis: int, error: float, rate_ff: float, rate: float, frozen: bool) -> float:
+    e_dot = rate_ff - rate
+    surface = e_dot + p[LAMBDA + axis] * error
+    sw = _switch(surface, p[EPS])
+    if not frozen:
+        s[STA_INTEGRAL + axis] += sw * p[DT]
+    return (
+        p[LAMBDA + axis] * e_dot + p[K1 + axis] * math.sqrt(abs(surface)) * sw + p[K2 + axis] * s[STA_INTEGRAL + axis]
+    )
+
+
+@kernel
+def paper_sta_torque(s, p, q_body, gyro) -> tuple[float, float, float]:
     """The paper's super-twisting attitude laws (eqs. 30, 37; Table II), an option of the simulator.
 
     Per axis (phi, theta, psi), with e = angle_r - angle (yaw wrapped), e' = rate_r - rate,
@@ -248,46 +260,101 @@ class PaperStaAttitudeController:
     is left to the STA. sw = sgn, or sat(s/eps) with ``sat_eps_rad_s`` > 0 (paper eq. 54).
     The integrals freeze while the mixer saturates that axis.
     """
+    rr, pr, yr = _euler(_quaternion(s, DESIRED_Q))
+    r, pitch, y = _euler(q_body)
+    lim_rp, lim_yaw = s[LIMITS] != 0.0, s[LIMITS + 1] != 0.0
+    wx, wy, wz = gyro
+    a0 = _sta_axis(s, p, 0, rr - r, s[DESIRED_RATES], wx, lim_rp)
+    a1 = _sta_axis(s, p, 1, pr - pitch, s[DESIRED_RATES + 1], wy, lim_rp)
+    a2 = _sta_axis(s, p, 2, _wrap_pi(yr - y), s[DESIRED_RATES + 2], wz, lim_yaw)
+    ixx, iyy, izz = p[INERTIA], p[INERTIA + 1], p[INERTIA + 2]
+    return (
+        ixx * a0 - (iyy - izz) * wy * wz,
+        iyy * a1 - (izz - ixx) * wx * wz,
+        izz * a2 - (ixx - iyy) * wx * wy,
+    )
 
-    def __init__(self, gains: PaperAttitudeGains, inertia_kg_m2: tuple[float, float, float], dt: float):
-        self.dt = dt
-        self.inertia = inertia_kg_m2
-        self.lambdas = (gains.lambda_rp, gains.lambda_rp, gains.lambda_yaw)
-        self.k1 = (gains.k1_rp, gains.k1_rp, gains.k1_yaw)
-        self.k2 = (gains.k2_rp, gains.k2_rp, gains.k2_yaw)
-        self.eps = gains.sat_eps_rad_s
-        self.integrals = [0.0, 0.0, 0.0]
 
-    def reset(self, q_body) -> None:
-        self.integrals = [0.0, 0.0, 0.0]
+@kernel
+def relax(s, q_body) -> None:
+    """Relax onto the current attitude (ArduCopter's ``relax_attitude_controllers``): the
+    shaped target is the body's attitude at rest, the rate loops and integrals restart."""
+    s[TARGET_Q], s[TARGET_Q + 1], s[TARGET_Q + 2], s[TARGET_Q + 3] = q_body
+    for i in range(3):
+        s[TARGET_RATES + i] = 0.0
+        k = PID + PID_STATE * i
+        s[k] = s[k + 1] = s[k + 2] = s[k + 3] = 0.0
+        s[k + 4] = 1.0
+        s[STA_INTEGRAL + i] = 0.0
+    for i in range(4):
+        s[LIMITS + i] = 0.0
 
-    def torque(self, q_desired, rate_ff, q_body, gyro, limits: MixerLimits) -> tuple[float, float, float]:
-        rr, pr, yr = frames.euler_from_quaternion(q_desired)
-        r, p, y = frames.euler_from_quaternion(q_body)
-        errors = (rr - r, pr - p, frames.wrap_pi(yr - y))
-        frozen = (limits.roll_pitch, limits.roll_pitch, limits.yaw)
-        accel = []
-        for i in range(3):
-            e_dot = rate_ff[i] - gyro[i]
-            s = e_dot + self.lambdas[i] * errors[i]
-            sw = switch(s, self.eps)
-            if not frozen[i]:
-                self.integrals[i] += sw * self.dt
-            accel.append(self.lambdas[i] * e_dot + self.k1[i] * math.sqrt(abs(s)) * sw + self.k2[i] * self.integrals[i])
-        ixx, iyy, izz = self.inertia
-        wx, wy, wz = gyro
-        return (
-            ixx * accel[0] - (iyy - izz) * wy * wz,
-            iyy * accel[1] - (izz - ixx) * wx * wz,
-            izz * accel[2] - (ixx - iyy) * wx * wy,
+
+@kernel
+def inner_loop_update(s, p, mixer, q_body, gyro, relaxed: bool) -> tuple[float, float, float, float]:
+    """One step of :class:`InnerLoop` on its state ``s``, parameters ``p`` and the mixer's ``mixer``."""
+    thrust = s[THROTTLE] * p[MAX_THRUST]
+    if relaxed:
+        relax(s, q_body)
+        tx, ty, tz = 0.0, 0.0, 0.0
+    elif p[KIND] == ARDUPILOT:
+        tx, ty, tz = ardupilot_torque(s, p, q_body, gyro)
+    else:
+        tx, ty, tz = paper_sta_torque(s, p, q_body, gyro)
+    r0, r1, r2 = s[DESIRED_RATES], s[DESIRED_RATES + 1], s[DESIRED_RATES + 2]
+    if r0 != 0.0 or r1 != 0.0 or r2 != 0.0:
+        dt = p[DT]
+        dq = _qfromrv((r0 * dt, r1 * dt, r2 * dt))
+        q = _normalized(_qmul(_quaternion(s, DESIRED_Q), dq))
+        s[DESIRED_Q], s[DESIRED_Q + 1], s[DESIRED_Q + 2], s[DESIRED_Q + 3] = q
+    f1, f2, f3, f4, l0, l1, l2, l3 = mixer_motor_thrusts(mixer, thrust, tx, ty, tz)
+    s[LIMITS], s[LIMITS + 1], s[LIMITS + 2], s[LIMITS + 3] = l0, l1, l2, l3
+    inv = 1.0 / p[MOTOR_THRUST_MAX]
+    e1, e2, e4 = p[LINEARIZATION], p[LINEARIZATION + 1], p[LINEARIZATION + 2]
+    return (
+        thrust_actuator(f1 * inv, e1, e2, e4),
+        thrust_actuator(f2 * inv, e1, e2, e4),
+        thrust_actuator(f3 * inv, e1, e2, e4),
+        thrust_actuator(f4 * inv, e1, e2, e4),
+    )
+
+
+def _ardupilot_params(p: list, gains: ArduAttitudeGains, max_torque_n_m: tuple[float, float, float], dt: float):
+    p[INPUT_P] = 1.0 / max(gains.input_tc_s, 0.01)
+    rp_acc = math.radians(gains.accel_max_deg_s2)
+    y_acc = math.radians(gains.yaw_accel_max_deg_s2)
+    p[SHAPE_ACC : SHAPE_ACC + 3] = (rp_acc, rp_acc, y_acc)
+    p[ANGLE_P : ANGLE_P + 3] = (gains.angle_p, gains.angle_p, gains.yaw_angle_p)
+    rp_ctrl = _clamp(0.5 * rp_acc, _RP_CONTROLLER_ACCEL_MIN, _RP_CONTROLLER_ACCEL_MAX)
+    y_ctrl = _clamp(0.5 * y_acc, _Y_CONTROLLER_ACCEL_MIN, _Y_CONTROLLER_ACCEL_MAX)
+    p[CTRL_ACC : CTRL_ACC + 3] = (rp_ctrl, rp_ctrl, y_ctrl)
+    p[RATE_MAX] = math.radians(gains.rate_max_deg_s)
+    f = gains.rate_filter_hz
+    rate_loops = (
+        (gains.rate_p, gains.rate_i, gains.rate_d, gains.rate_imax, f, 0.0, f),
+        (gains.rate_p, gains.rate_i, gains.rate_d, gains.rate_imax, f, 0.0, f),
+        (gains.yaw_rate_p, gains.yaw_rate_i, 0.0, gains.yaw_rate_imax, f, gains.yaw_rate_filter_hz, 0.0),
+    )
+    for axis, (kp, ki, kd, imax, ft, fe, fd) in enumerate(rate_loops):
+        g = PID_GAINS + PID_GAIN_SIZE * axis
+        p[g : g + PID_GAIN_SIZE] = (
+            kp,
+            ki,
+            kd,
+            imax,
+            _filter_alpha(dt, ft),
+            _filter_alpha(dt, fe),
+            _filter_alpha(dt, fd),
         )
+    p[MAX_TORQUE : MAX_TORQUE + 3] = max_torque_n_m
 
 
-def make_attitude_controller(config: SitlConfig, mixer: Mixer, dt: float):
-    """The controller ``sim.inner_loop`` names."""
-    if config.sim.inner_loop == "paper-sta":
-        return PaperStaAttitudeController(config.sim.paper_attitude, config.vehicle.inertia_kg_m2, dt)
-    return ArduCopterAttitudeController(config.sim.attitude, mixer.max_torque_n_m, dt)
+def _paper_params(p: list, gains: PaperAttitudeGains, inertia_kg_m2: tuple[float, float, float]):
+    p[INERTIA : INERTIA + 3] = inertia_kg_m2
+    p[LAMBDA : LAMBDA + 3] = (gains.lambda_rp, gains.lambda_rp, gains.lambda_yaw)
+    p[K1 : K1 + 3] = (gains.k1_rp, gains.k1_rp, gains.k1_yaw)
+    p[K2 : K2 + 3] = (gains.k2_rp, gains.k2_rp, gains.k2_yaw)
+    p[EPS] = gains.sat_eps_rad_s
 
 
 class InnerLoop:
@@ -303,12 +370,51 @@ class InnerLoop:
     def __init__(self, config: SitlConfig, mixer: Mixer, dt: float, initial_quaternion, throttle: float):
         self.dt = dt
         self.mixer = mixer
-        self.controller = make_attitude_controller(config, mixer, dt)
+        params = [0.0] * PARAMS_SIZE
+        params[DT] = dt
+        if config.sim.inner_loop == "paper-sta":
+            params[KIND] = PAPER_STA
+            _paper_params(params, config.sim.paper_attitude, config.vehicle.inertia_kg_m2)
+        else:
+            params[KIND] = ARDUPILOT
+            _ardupilot_params(params, config.sim.attitude, mixer.max_torque_n_m, dt)
+        params[MAX_THRUST] = mixer.max_thrust_n
+        params[MOTOR_THRUST_MAX] = mixer.motor_thrust_max_n
+        self.params = state_vector(params)
+        q0 = tuple(float(c) for c in initial_quaternion)
+        state = [0.0] * STATE_SIZE
+        state[DESIRED_Q : DESIRED_Q + 4] = q0
+        state[THROTTLE] = float(throttle)
+        self.state = state_vector(state)
+        relax(self.state, q0)
         self.linearization = ThrustCurve(config.sim.thrust_expo)
-        self.controller.reset(initial_quaternion)
-        self.desired_quaternion = tuple(float(c) for c in initial_quaternion)
-        self.desired_rates = (0.0, 0.0, 0.0)
-        self.throttle = float(throttle)
+
+    @property
+    def linearization(self) -> ThrustCurve:
+        """The thrust curve the loop undoes (the autopilot's MOT_THST_EXPO)."""
+        return self._linearization
+
+    @linearization.setter
+    def linearization(self, curve: ThrustCurve) -> None:
+        self._linearization = curve
+        self.params[LINEARIZATION : LINEARIZATION + 3] = curve.inverse_constants
+
+    @property
+    def throttle(self) -> float:
+        return float(self.state[THROTTLE])
+
+    @property
+    def desired_quaternion(self) -> tuple[float, float, float, float]:
+        return floats(self.state, DESIRED_Q, DESIRED_Q + 4)
+
+    @property
+    def desired_rates(self) -> tuple[float, float, float]:
+        return floats(self.state, DESIRED_RATES, DESIRED_RATES + 3)
+
+    @property
+    def limits(self) -> MixerLimits:
+        """Which demands the last step's mixing could not meet."""
+        return MixerLimits(*(bool(v) for v in floats(self.state, LIMITS, LIMITS + 4)))
 
     def set_target(self, quaternion, throttle: float, body_rates=None) -> None:
         """Validated target: finite, quaternion normalised, throttle clamped to [0, 1]."""
@@ -316,35 +422,21 @@ class InnerLoop:
         rates = (0.0, 0.0, 0.0) if body_rates is None else tuple(float(c) for c in body_rates)
         if len(q) != 4 or len(rates) != 3:
             raise ValueError("attitude target: need a 4-element quaternion and 3 body rates")
-        values = (*q, *rates, float(throttle))
-        if not all(math.isfinite(v) for v in values):
+        throttle = float(throttle)
+        if not all(math.isfinite(v) for v in (*q, *rates, throttle)):
             raise ValueError(f"attitude target must be finite, got q={q}, rates={rates}, throttle={throttle}")
         norm = frames.quaternion_norm(q)
         if norm < 1e-6:
             raise ValueError(f"attitude target quaternion has zero norm: {q}")
-        self.desired_quaternion = tuple(c / norm for c in q)
-        self.desired_rates = rates  # type: ignore[assignment]
-        self.throttle = _clamp(float(throttle), 0.0, 1.0)
+        s = self.state
+        s[DESIRED_Q], s[DESIRED_Q + 1], s[DESIRED_Q + 2], s[DESIRED_Q + 3] = (c / norm for c in q)
+        s[DESIRED_RATES], s[DESIRED_RATES + 1], s[DESIRED_RATES + 2] = rates
+        s[THROTTLE] = _clamp(throttle, 0.0, 1.0)
 
     def relax(self, q_body) -> None:
         """Landed at low throttle: forget the shaped target and the integrators."""
-        self.controller.reset(q_body)
-        self.mixer.limits = NO_LIMITS
+        relax(self.state, tuple(q_body))
 
     def update(self, q_body, gyro, relaxed: bool) -> tuple[float, float, float, float]:
         """One inner-loop step; ``relaxed`` (landed, throttle too low to lift) commands no torque."""
-        mixer = self.mixer
-        thrust = self.throttle * mixer.max_thrust_n
-        if relaxed:
-            self.relax(q_body)
-            torque = (0.0, 0.0, 0.0)
-        else:
-            torque = self.controller.torque(self.desired_quaternion, self.desired_rates, q_body, gyro, mixer.limits)
-        rates = self.desired_rates
-        if rates[0] or rates[1] or rates[2]:
-            dq = frames.quaternion_from_rotation_vector((rates[0] * self.dt, rates[1] * self.dt, rates[2] * self.dt))
-            self.desired_quaternion = _normalized(frames.quaternion_multiply(self.desired_quaternion, dq))
-        f1, f2, f3, f4 = mixer.motor_thrusts(thrust, *torque)
-        inv = 1.0 / mixer.motor_thrust_max_n
-        act = self.linearization.actuator
-        return (act(f1 * inv), act(f2 * inv), act(f3 * inv), act(f4 * inv))
+        return inner_loop_update(self.state, self.params, self.mixer.params, tuple(q_body), tuple(gyro), relaxed)

@@ -12,6 +12,12 @@ Used by the in-process simulator (stwind_companion.simulation) and by the fake a
 
 Deterministic: the same config, wind (and its seed) and ``seed`` give the same trajectory
 bit for bit; the sensor noise has its own generator seeded with ``seed``.
+
+The step is one kernel (:func:`physics_steps`, compiled with numba when installed, see
+:mod:`sitl.plant.jit`) over the components' state vectors. :meth:`SimulatedQuadrotor.advance`
+runs all its steps in one call when the wind is a force profile of time alone
+(:class:`~sitl.plant.wind.ForceWind`: its forces are known in advance); an air-velocity
+wind depends on the vehicle's velocity, so it is stepped one physics step per call.
 """
 
 from __future__ import annotations
@@ -20,15 +26,80 @@ import math
 from dataclasses import dataclass
 
 from sitl.config import SitlConfig
-from sitl.plant.inner_loop import InnerLoop
-from sitl.plant.motors import Mixer, Motors, ThrustCurve
-from sitl.plant.rigid_body import RigidBody
+from sitl.plant import rigid_body as rb
+from sitl.plant.inner_loop import THROTTLE, InnerLoop, inner_loop_update
+from sitl.plant.jit import COMPILED, floats, kernel, state_vector
+from sitl.plant.motors import KF, Mixer, Motors, ThrustCurve, mixer_wrench, motors_spin_down, motors_step
+from sitl.plant.rigid_body import RigidBody, rigid_body_step
 from sitl.plant.sensors import EstimatedState, NoisyEstimator, exact_estimate
 from sitl.plant.wind import ConstantForce, ForceWind, WindModel
 from stwind_companion import frames
 
 Vec3 = tuple[float, float, float]
 _IDLE = (0.0, 0.0, 0.0, 0.0)
+
+# The quadrotor's own state vector: the wrench (T, tau_x, tau_y, tau_z) of the rotors'
+# thrusts at the end of the last step, the last motor commands, and the position and
+# velocity at the start of the last step (what the wind saw).
+WRENCH, COMMANDS, START_POSITION, START_VELOCITY = 0, 4, 8, 11
+STATE_SIZE = 14
+# Its parameters: dt, hover throttle, rotor inertia (kg m^2), the rotors' spins.
+DT, HOVER_THROTTLE, ROTOR_INERTIA, SPINS = 0, 1, 2, 3
+SNAPSHOT = rb.ON_GROUND
+"""Per step :func:`physics_steps` can record the body's first SNAPSHOT state entries:
+position, velocity, quaternion, rates."""
+
+
+@kernel
+def physics_steps(q, qp, body, body_p, rotors, rotors_p, mixer, loop, loop_p, armed, forces, trace) -> None:
+    """len(forces) / 3 physics steps (see the module docstring), the wind force (N, NED) of
+    step i at forces[3 i: 3 i + 3]; the body's state after each step into ``trace`` if it
+    is not empty (SNAPSHOT values per step)."""
+    dt = qp[DT]
+    for i in range(len(forces) // 3):
+        q[START_POSITION], q[START_POSITION + 1], q[START_POSITION + 2] = body[rb.PX], body[rb.PY], body[rb.PZ]
+        q[START_VELOCITY], q[START_VELOCITY + 1], q[START_VELOCITY + 2] = body[rb.VX], body[rb.VY], body[rb.VZ]
+        if armed:
+            relaxed = body[rb.ON_GROUND] != 0.0 and loop[THROTTLE] < qp[HOVER_THROTTLE]
+            a1, a2, a3, a4 = inner_loop_update(
+                loop,
+                loop_p,
+                mixer,
+                (body[rb.QW], body[rb.QX], body[rb.QY], body[rb.QZ]),
+                (body[rb.WX], body[rb.WY], body[rb.WZ]),
+                relaxed,
+            )
+            motors_step(rotors, rotors_p, a1, a2, a3, a4)
+        else:
+            a1 = a2 = a3 = a4 = 0.0
+            motors_spin_down(rotors, rotors_p)
+        q[COMMANDS], q[COMMANDS + 1], q[COMMANDS + 2], q[COMMANDS + 3] = a1, a2, a3, a4
+        kf = rotors_p[KF]
+        w1, w2, w3, w4 = rotors[0], rotors[1], rotors[2], rotors[3]
+        t1, x1, y1, z1 = mixer_wrench(mixer, kf * w1 * w1, kf * w2 * w2, kf * w3 * w3, kf * w4 * w4)
+        momentum = 0.0
+        inertia = qp[ROTOR_INERTIA]
+        if inertia != 0.0:
+            # A rotor spinning CCW seen from above (s = +1) turns about -z (FRD).
+            s1, s2, s3, s4 = qp[SPINS], qp[SPINS + 1], qp[SPINS + 2], qp[SPINS + 3]
+            momentum = -inertia * (s1 * w1 + s2 * w2 + s3 * w3 + s4 * w4)
+        rigid_body_step(
+            body,
+            body_p,
+            dt,
+            0.5 * (q[WRENCH] + t1),
+            0.5 * (q[WRENCH + 1] + x1),
+            0.5 * (q[WRENCH + 2] + y1),
+            0.5 * (q[WRENCH + 3] + z1),
+            forces[3 * i],
+            forces[3 * i + 1],
+            forces[3 * i + 2],
+            momentum,
+        )
+        q[WRENCH], q[WRENCH + 1], q[WRENCH + 2], q[WRENCH + 3] = t1, x1, y1, z1
+        if len(trace) > 0:
+            for j in range(SNAPSHOT):
+                trace[SNAPSHOT * i + j] = body[j]
 
 
 @dataclass(frozen=True, slots=True)
@@ -92,11 +163,14 @@ class SimulatedQuadrotor:
         self._body = RigidBody(vehicle, position, q0, on_ground=on_ground)
         self._motors = Motors(vehicle, ThrustCurve(sim.thrust_expo), self.dt, 0.0 if on_ground else hover_speed)
         self._loop = InnerLoop(config, self.mixer, self.dt, q0, 0.0 if on_ground else self.hover_throttle)
-        self._rotor_inertia = vehicle.rotor_inertia_kg_m2
-        self._wrench = self.mixer.wrench(self._motors.thrusts_n)
+        commands = _IDLE if on_ground else (self._loop.linearization.actuator(self.hover_throttle),) * 4
+        self._state = state_vector([*self.mixer.wrench(self._motors.thrusts_n), *commands, *position, 0.0, 0.0, 0.0])
+        self._params = state_vector([self.dt, self.hover_throttle, vehicle.rotor_inertia_kg_m2, *self.mixer.spins])
         self._steps = 0
         self.armed = not on_ground
-        self.motor_commands = _IDLE if on_ground else (self._loop.linearization.actuator(self.hover_throttle),) * 4
+        # the kernel takes the wind's forces in advance only from a profile of time alone
+        self._force_profile = self.wind.profile if isinstance(self.wind, ForceWind) else None
+        self._no_trace = state_vector(())
         self._estimator = (
             NoisyEstimator(sim.noise, sim.physics_rate_hz, sim.telemetry_rate_hz, seed, self._snapshot())
             if noise
@@ -137,49 +211,74 @@ class SimulatedQuadrotor:
     def time_s(self) -> float:
         return self._steps * self.dt
 
+    @property
+    def motor_commands(self) -> tuple[float, float, float, float]:
+        """The actuator values (0..1) of the last step."""
+        return floats(self._state, COMMANDS, COMMANDS + 4)
+
     def step(self) -> None:
         """One physics step."""
-        body, motors, mixer = self._body, self._motors, self.mixer
-        if self.armed:
-            loop = self._loop
-            relaxed = body.on_ground and loop.throttle < self.hover_throttle
-            act = loop.update((body.qw, body.qx, body.qy, body.qz), (body.wx, body.wy, body.wz), relaxed)
-            motors.step(act)
-        else:
-            act = _IDLE
-            motors.spin_down()
-        self.motor_commands = act
-        t0, x0, y0, z0 = self._wrench
-        wrench = mixer.wrench(motors.thrusts_n)
-        t1, x1, y1, z1 = wrench
-        force = self.wind.update(
-            self._steps * self.dt, self.dt, (body.px, body.py, body.pz), (body.vx, body.vy, body.vz)
-        )
-        momentum = 0.0
-        if self._rotor_inertia:
-            w1, w2, w3, w4 = motors.speeds_rad_s
-            s1, s2, s3, s4 = mixer.spins
-            # A rotor spinning CCW seen from above (s = +1) turns about -z (FRD).
-            momentum = -self._rotor_inertia * (s1 * w1 + s2 * w2 + s3 * w3 + s4 * w4)
-        body.step(self.dt, 0.5 * (t0 + t1), (0.5 * (x0 + x1), 0.5 * (y0 + y1), 0.5 * (z0 + z1)), force, momentum)
-        self._wrench = wrench
-        self._steps += 1
-        if self._estimator is not None:
-            self._estimator.record(self._steps, self._steps * self.dt, self._snapshot())
+        self._run(1)
 
     def advance(self, duration_s: float) -> None:
         """Whole physics steps covering ``duration_s`` (rounded to the nearest step)."""
         if not math.isfinite(duration_s) or duration_s < 0.0:
             raise ValueError(f"advance: duration must be finite and >= 0, got {duration_s}")
-        step = self.step
-        for _ in range(round(duration_s / self.dt)):
-            step()
+        steps = round(duration_s / self.dt)
+        if self._force_profile is not None:
+            self._run(steps)
+        else:
+            for _ in range(steps):
+                self._run(1)
+
+    def _run(self, steps: int) -> None:
+        """``steps`` physics steps in one kernel call; the wind's forces must be known ahead
+        for more than one (a force profile)."""
+        if steps == 0:
+            return
+        dt, first, wind = self.dt, self._steps, self.wind
+        if steps == 1:
+            forces = list(wind.update(first * dt, dt, self._body.position_ned, self._body.velocity_ned))
+        else:
+            force_n = self._force_profile.force_n
+            forces = [c for k in range(steps) for c in force_n((first + k) * dt)]
+        estimator = self._estimator
+        trace = state_vector([0.0] * (SNAPSHOT * steps)) if estimator is not None else self._no_trace
+        body, rotors, loop, q = self._body, self._motors, self._loop, self._state
+        physics_steps(
+            q,
+            self._params,
+            body.state,
+            body.params,
+            rotors.speeds,
+            rotors.params,
+            self.mixer.params,
+            loop.state,
+            loop.params,
+            self.armed,
+            state_vector(forces) if COMPILED else forces,
+            trace,
+        )
+        if steps > 1:  # the wind's own record of the last step, as stepping it would leave it
+            wind.update(
+                (first + steps - 1) * dt,
+                dt,
+                floats(q, START_POSITION, START_POSITION + 3),
+                floats(q, START_VELOCITY, START_VELOCITY + 3),
+            )
+        self._steps = first + steps
+        if estimator is not None:
+            values = trace.tolist() if COMPILED else trace
+            for k in range(steps):
+                v = values[SNAPSHOT * k : SNAPSHOT * (k + 1)]
+                snapshot = (tuple(v[0:3]), tuple(v[3:6]), tuple(v[6:10]), tuple(v[10:13]))
+                estimator.record(first + k + 1, (first + k + 1) * dt, snapshot)
 
     # --- observation ----------------------------------------------------------------
 
     def _snapshot(self):
         b = self._body
-        return ((b.px, b.py, b.pz), (b.vx, b.vy, b.vz), (b.qw, b.qx, b.qy, b.qz), (b.wx, b.wy, b.wz))
+        return (b.position_ned, b.velocity_ned, b.quaternion, b.body_rates)
 
     @property
     def truth(self) -> TruthState:
@@ -197,7 +296,7 @@ class SimulatedQuadrotor:
             yaw=yaw,
             body_rates=b.body_rates,
             rotor_speeds=self._motors.speeds_rad_s,
-            thrust_n=self._wrench[0],
+            thrust_n=float(self._state[WRENCH]),
             on_ground=b.on_ground,
         )
 
