@@ -18,6 +18,10 @@ the thrust actually applied:
 MOT_THST_HOVER) online with :class:`~stwind_companion.control.thrust.ThrustScaleEstimator`
 and writes it into the mapping, so the wire value, and with it the force estimate, is
 right to a few per cent.
+
+:class:`FlownEstimates` feeds both on each sample, with the thrust flown over the step
+that just ended: the last setpoint's when the ATTITUDE_TARGET echo confirms it is flown,
+else the echo's own throttle, else none (the vertical dynamics above).
 """
 
 from __future__ import annotations
@@ -26,7 +30,13 @@ import math
 
 from stwind_companion.control import ThrustMapping, ThrustScaleEstimator, WindObserver, thrust_acceleration_xy
 from stwind_companion.control.types import MAX_GAP_S, MIN_THRUST_COSINE
-from stwind_companion.frames import GRAVITY_M_S2
+from stwind_companion.frames import GRAVITY_M_S2, euler_from_quaternion, tilt_angle
+
+ECHO_MAX_AGE_S = 0.25
+"""An ATTITUDE_TARGET older than this (vehicle time) says nothing about the thrust now."""
+
+ECHO_MATCH = 0.05
+"""Normalized thrust: an echo further than this from our setpoint means it is not flown."""
 
 
 class WindMonitor:
@@ -81,3 +91,57 @@ class ThrustScale:
             state.velocity_ned[2], requested_unscaled_n, state.roll, state.pitch, dt
         )
         return self.mapping.scale
+
+
+class FlownEstimates:
+    """Per accepted sample: the thrust the vehicle flew over the step that just ended, and the
+    wind force and thrust scale estimated on it (the supervisor's, in every armed state)."""
+
+    def __init__(self, decoder, encoder, thrust: ThrustScale, monitor: WindMonitor):
+        self.decoder = decoder
+        self.encoder = encoder
+        self.thrust = thrust
+        self.monitor = monitor
+        self.flown_thrust_n: float | None = None
+        """Thrust (N) flown over the last step; None when not known (or disarmed)."""
+
+    def update(self, state, dt_s: float | None, armed: bool, airborne: bool, last_setpoint) -> tuple[float, float]:
+        """One sample; ``last_setpoint`` is the one sent on the previous sample (or None).
+        The thrust scale learns only ``airborne``. Returns the wind force (N, NED)."""
+        applied = None
+        if armed:
+            unscaled = self._flown_unscaled_n(state, last_setpoint)
+            applied = unscaled * self.thrust.scale if unscaled is not None else None
+            force = self.monitor.update(state, dt_s, applied)
+            self.thrust.update(state, dt_s, unscaled if airborne else None)
+        else:
+            self.monitor.reset()
+            force = (0.0, 0.0)
+        self.flown_thrust_n = applied
+        return force
+
+    def _flown_unscaled_n(self, state, last_sp) -> float | None:
+        """Thrust (N, under the reported hover throttle) the autopilot flew over the last step.
+
+        Our own setpoint when the ATTITUDE_TARGET echo confirms it is being flown (or no
+        echo is fresh); otherwise the echo's throttle_in through the same mapping (the
+        autopilot flying itself: take-off, LAND, a mode change not yet in a heartbeat);
+        None when neither is known.
+        """
+        echo = self.decoder.attitude_target
+        fresh = echo is not None and abs(echo.time_boot_ms * 1e-3 - state.time_s) <= ECHO_MAX_AGE_S
+        if last_sp is not None and (not fresh or abs(echo.thrust - last_sp.thrust_normalized) <= ECHO_MATCH):
+            return self.encoder.unscaled_thrust_n(last_sp)
+        if not fresh or not math.isfinite(echo.thrust):
+            return None
+        tilt = tilt_angle(*euler_from_quaternion(echo.q)[:2])
+        return self.thrust.mapping.from_normalized(echo.thrust, tilt) / self.thrust.scale
+
+    def vehicle_effort(self, state, mass_kg: float) -> tuple[float, tuple[float, float]]:
+        """The thrust (N) the vehicle is flying and the wind already estimated (m/s^2):
+        where the controller must start so that its first command changes nothing."""
+        thrust = self.flown_thrust_n
+        if thrust is None or not math.isfinite(thrust):
+            cc = max(MIN_THRUST_COSINE, math.cos(state.roll) * math.cos(state.pitch))
+            thrust = mass_kg * GRAVITY_M_S2 / cc
+        return thrust, self.monitor.observer.disturbance_accel_m_s2
