@@ -132,7 +132,7 @@ class Supervisor:
     @property
     def vehicle_time_s(self) -> float | None:
         """Newest vehicle time (s since boot, from time_boot_ms)."""
-        return self.vehicle_time()
+        return self.last_sample.state.time_s if self.last_sample else self.decoder.time_boot_s
 
     @property
     def mission_start_s(self) -> float | None:
@@ -177,9 +177,6 @@ class Supervisor:
 
     # --- for the states -----------------------------------------------------------------
 
-    def vehicle_time(self) -> float | None:
-        return self.last_sample.state.time_s if self.last_sample else self.decoder.time_boot_s
-
     def transition(self, new, reason: str) -> None:
         """Make ``new`` (a state object) the current state; a no-op if it already is."""
         old = self.current
@@ -187,7 +184,7 @@ class Supervisor:
             return
         self.current = new
         new.since_s = self.vehicle.now()
-        t = self.vehicle_time()
+        t = self.vehicle_time_s
         self.outcome.transitions.append((t, old.name.value, new.name.value, reason))
         level = logging.WARNING if new.name in (FlightState.LINK_LOST, FlightState.YIELDED) else logging.INFO
         log.log(level, "%s -> %s: %s", old.name.value, new.name.value, reason)
@@ -202,7 +199,7 @@ class Supervisor:
     def event(self, kind: str, text: str, severity: str | None = None, level=logging.INFO) -> None:
         """Logged, written to events.csv and, with a ``severity``, sent as STATUSTEXT."""
         log.log(level, "%s", text)
-        self.recorder.event(self.vehicle_time(), kind, text)
+        self.recorder.event(self.vehicle_time_s, kind, text)
         if severity:
             self.vehicle.send_statustext(severity, text)
 
@@ -223,14 +220,12 @@ class Supervisor:
         """Where to hold until LAND takes: the last reference flown, else the vehicle's position."""
         s, last = self.last_sample, self.last_ref
         if last is not None:
-            p = last.position_ned
-        else:
-            p = s.state.position_ned if s else (0.0, 0.0, 0.0)
-        return Reference(tuple(p), yaw=last.yaw if last else (s.state.yaw if s else 0.0))
+            return Reference(tuple(last.position_ned), yaw=last.yaw)
+        return Reference(tuple(s.state.position_ned), yaw=s.state.yaw) if s else Reference((0.0, 0.0, 0.0))
 
     def begin_landing(self, reason: str) -> Landing:
         landing = Landing(self, self.hold_reference())
-        self.outcome.land_requested_time_s = self.vehicle_time()
+        self.outcome.land_requested_time_s = self.vehicle_time_s
         self.transition(landing, reason)
         return landing
 
@@ -260,8 +255,7 @@ class Supervisor:
         progress or just over): the autopilot braked for us, no pilot chose it."""
         if self.watchdog_mode is None or status.custom_mode != self.watchdog_mode:
             return False
-        t = self.vehicle_time()
-        recent = self.link_back_at_s is not None and t - self.link_back_at_s <= WATCHDOG_GRACE_S
+        recent = self.link_back_at_s is not None and self.vehicle_time_s - self.link_back_at_s <= WATCHDOG_GRACE_S
         return self.state is FlightState.LINK_LOST or recent
 
     def read_watchdog_mode(self) -> None:
@@ -272,8 +266,7 @@ class Supervisor:
 
     @property
     def ground_z_m(self) -> float:
-        """NED z (m) of the ground the vehicle took off from (0 before it was seen)."""
-        return self._ground[2] if self._ground is not None else 0.0
+        return self._ground[2] if self._ground is not None else 0.0  # NED (m); 0 before it was seen
 
     def altitude(self, state) -> float:
         return self.ground_z_m - state.position_ned[2]

@@ -42,7 +42,7 @@ class Landing(SupervisorState):
     def confirm(self) -> None:
         outcome = self.sup.outcome
         if outcome.land_confirmed_time_s is None:
-            outcome.land_confirmed_time_s = self.sup.vehicle_time()
+            outcome.land_confirmed_time_s = self.sup.vehicle_time_s
             self.sup.event("land", "LAND confirmed by HEARTBEAT")
 
     def on_heartbeat(self, status):

@@ -35,7 +35,7 @@ class LinkLost(SupervisorState):
         # changed mode meanwhile; the companion follows, it does not fight it.
         sup = self.sup
         if status.custom_mode == MODE_LAND:
-            t = sup.vehicle_time()
+            t = sup.vehicle_time_s
             sup.outcome.land_requested_time_s = sup.outcome.land_requested_time_s or t
             sup.outcome.land_confirmed_time_s = sup.outcome.land_confirmed_time_s or t
             sup.transition(landing_in_land(sup, self.lost_from), "no position telemetry; the autopilot is in LAND")
@@ -80,7 +80,7 @@ def link_back(sup, resumed: SupervisorState, gap_s: float) -> None:
         sup.begin_landing(f"{why}: the autopilot's watchdog had switched to {status.mode}")
     elif status is not None and status.custom_mode == MODE_LAND:
         if sup.outcome.land_requested_time_s is None:
-            sup.outcome.land_requested_time_s = sup.vehicle_time()
+            sup.outcome.land_requested_time_s = sup.vehicle_time_s
         sup.transition(landing_in_land(sup, resumed), f"{why}, vehicle in LAND")
     elif status is None or not status.guided:
         sup.transition(Yielded(sup), f"{why} in {status.mode if status else 'unknown mode'}")

@@ -127,4 +127,4 @@ class Engaging(SupervisorState):
             self.step, self.tx = "takeoff", sup.vehicle.takeoff(altitude_m)
         elif self.step == "takeoff":
             self.step, self.tx = None, None
-            sup.transition(Takeoff(sup, sup.vehicle_time()), f"climbing to {altitude_m:g} m")
+            sup.transition(Takeoff(sup, sup.vehicle_time_s), f"climbing to {altitude_m:g} m")
