@@ -58,12 +58,12 @@ def test_compiled_and_plain_python_plants_fly_the_same_run(tmp_path, inner):
 
 
 def test_kernel_copies_of_the_helpers_numba_cannot_call_agree_with_them():
-    """_euler and _switch restate frames.euler_from_quaternion and smc.switch for the kernels."""
+    """The kernels' euler_from_quaternion and _switch restate frames' and smc.switch."""
     rng = np.random.default_rng(3)
     for _ in range(200):
         q = rng.normal(size=4)
         q = tuple(float(c) for c in q / np.linalg.norm(q))
-        assert inner_loop._euler(q) == pytest.approx(frames.euler_from_quaternion(q), abs=1e-15)
+        assert inner_loop.euler_from_quaternion(q) == frames.euler_from_quaternion(q)
     for x in (-2.0, -0.3, -0.0, 0.0, 1e-12, 0.4, 3.0):
         for eps in (0.0, 0.5):
             assert inner_loop._switch(x, eps) == switch(x, eps)

@@ -23,11 +23,13 @@ wind depends on the vehicle's velocity, so it is stepped one physics step per ca
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
 
 from sitl.config import SitlConfig
 from sitl.plant import rigid_body as rb
-from sitl.plant.inner_loop import THROTTLE, InnerLoop, inner_loop_update
+from sitl.plant.inner_loop import THROTTLE, InnerLoop, euler_from_quaternion, inner_loop_update
 from sitl.plant.jit import COMPILED, floats, kernel, state_vector
 from sitl.plant.motors import KF, Mixer, Motors, ThrustCurve, mixer_wrench, motors_spin_down, motors_step
 from sitl.plant.rigid_body import RigidBody, rigid_body_step
@@ -102,9 +104,8 @@ def physics_steps(q, qp, body, body_p, rotors, rotors_p, mixer, loop, loop_p, ar
                 trace[SNAPSHOT * i + j] = body[j]
 
 
-@dataclass(frozen=True, slots=True)
-class TruthState:
-    """The true state (SI, NED/FRD) at ``time_s``."""
+class TruthState(NamedTuple):
+    """The true state (SI, NED/FRD) at ``time_s`` (a named tuple: made every controller cycle)."""
 
     time_s: float
     position_ned: Vec3
@@ -171,6 +172,21 @@ class SimulatedQuadrotor:
         # the kernel takes the wind's forces in advance only from a profile of time alone
         self._force_profile = self.wind.profile if isinstance(self.wind, ForceWind) else None
         self._no_trace = state_vector(())
+        body, rotors, loop = self._body, self._motors, self._loop
+        # what physics_steps takes first, the same vectors for the vehicle's life
+        self._components = (
+            self._state,
+            self._params,
+            body.state,
+            body.params,
+            rotors.speeds,
+            rotors.params,
+            self.mixer.params,
+            loop.state,
+            loop.params,
+        )
+        self._observation_step = -1
+        self._observation: tuple = ((), (0.0, 0.0, 0.0))
         self._estimator = (
             NoisyEstimator(sim.noise, sim.physics_rate_hz, sim.telemetry_rate_hz, seed, self._snapshot())
             if noise
@@ -244,28 +260,10 @@ class SimulatedQuadrotor:
             forces = [c for k in range(steps) for c in force_n((first + k) * dt)]
         estimator = self._estimator
         trace = state_vector([0.0] * (SNAPSHOT * steps)) if estimator is not None else self._no_trace
-        body, rotors, loop, q = self._body, self._motors, self._loop, self._state
-        physics_steps(
-            q,
-            self._params,
-            body.state,
-            body.params,
-            rotors.speeds,
-            rotors.params,
-            self.mixer.params,
-            loop.state,
-            loop.params,
-            self.armed,
-            state_vector(forces) if COMPILED else forces,
-            trace,
-        )
+        physics_steps(*self._components, self.armed, np.array(forces) if COMPILED else forces, trace)
         if steps > 1:  # the wind's own record of the last step, as stepping it would leave it
-            wind.update(
-                (first + steps - 1) * dt,
-                dt,
-                floats(q, START_POSITION, START_POSITION + 3),
-                floats(q, START_VELOCITY, START_VELOCITY + 3),
-            )
+            start = floats(self._state, START_POSITION, STATE_SIZE)
+            wind.update((first + steps - 1) * dt, dt, start[0:3], start[3:6])
         self._steps = first + steps
         if estimator is not None:
             values = trace.tolist() if COMPILED else trace
@@ -276,34 +274,41 @@ class SimulatedQuadrotor:
 
     # --- observation ----------------------------------------------------------------
 
+    def _observed(self) -> tuple[tuple, tuple[float, float, float]]:
+        """The body's state vector as floats and its ZYX Euler angles, once per step."""
+        if self._observation_step != self._steps:
+            v = floats(self._body.state, 0, rb.STATE_SIZE)
+            self._observation = (v, euler_from_quaternion(v[rb.QW : rb.WX]))
+            self._observation_step = self._steps
+        return self._observation
+
     def _snapshot(self):
-        b = self._body
-        return (b.position_ned, b.velocity_ned, b.quaternion, b.body_rates)
+        v = floats(self._body.state, 0, SNAPSHOT)
+        return (v[0:3], v[3:6], v[6:10], v[10:13])
 
     @property
     def truth(self) -> TruthState:
-        b = self._body
-        q = b.quaternion
-        roll, pitch, yaw = frames.euler_from_quaternion(q)
+        v, (roll, pitch, yaw) = self._observed()
         return TruthState(
-            time_s=self.time_s,
-            position_ned=b.position_ned,
-            velocity_ned=b.velocity_ned,
-            acceleration_ned=b.acceleration_ned,
-            quaternion=q,
-            roll=roll,
-            pitch=pitch,
-            yaw=yaw,
-            body_rates=b.body_rates,
-            rotor_speeds=self._motors.speeds_rad_s,
-            thrust_n=float(self._state[WRENCH]),
-            on_ground=b.on_ground,
+            self.time_s,
+            v[rb.PX : rb.VX],
+            v[rb.VX : rb.QW],
+            rb.acceleration_ned(v),
+            v[rb.QW : rb.WX],
+            roll,
+            pitch,
+            yaw,
+            v[rb.WX : rb.ON_GROUND],
+            self._motors.speeds_rad_s,
+            float(self._state[WRENCH]),
+            bool(v[rb.ON_GROUND]),
         )
 
     def estimate(self) -> EstimatedState:
         """The state estimate now: exact truth with noise off; else the latest noisy sample."""
         if self._estimator is None:
-            return exact_estimate(self.time_s, *self._snapshot())
+            v, euler = self._observed()
+            return exact_estimate(self.time_s, v[0:3], v[3:6], v[6:10], v[10:13], euler)
         return self._estimator.latest
 
     @property

@@ -137,6 +137,19 @@ def rigid_body_step(s, p, dt, thrust_n, tau_x, tau_y, tau_z, fx, fy, fz, rotor_m
         settle(s)
 
 
+def acceleration_ned(state) -> tuple[float, float, float]:
+    """Acceleration (m/s^2, NED) of the body with state vector ``state`` under its last step's inputs."""
+    if state[ON_GROUND]:
+        return (0.0, 0.0, 0.0)
+    kt, bx, by, bz = state[KT], state[BX], state[BY], state[BZ]
+    qw, qx, qy, qz = state[QW], state[QX], state[QY], state[QZ]
+    return (
+        bx - kt * 2.0 * (qx * qz + qw * qy),
+        by - kt * 2.0 * (qy * qz - qw * qx),
+        bz - kt * (1.0 - 2.0 * (qx * qx + qy * qy)),
+    )
+
+
 def _component(index: int) -> property:
     def get(self) -> float:
         return float(self.state[index])
@@ -204,15 +217,7 @@ class RigidBody:
     @property
     def acceleration_ned(self) -> tuple[float, float, float]:
         """Acceleration (m/s^2, NED) at the current state under the last step's inputs."""
-        if self.on_ground:
-            return (0.0, 0.0, 0.0)
-        kt, bx, by, bz = floats(self.state, KT, STATE_SIZE)
-        qw, qx, qy, qz = self.quaternion
-        return (
-            bx - kt * 2.0 * (qx * qz + qw * qy),
-            by - kt * 2.0 * (qy * qz - qw * qx),
-            bz - kt * (1.0 - 2.0 * (qx * qx + qy * qy)),
-        )
+        return acceleration_ned(floats(self.state, 0, STATE_SIZE))
 
     # --- dynamics -------------------------------------------------------------------
 

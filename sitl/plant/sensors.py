@@ -37,7 +37,7 @@ from __future__ import annotations
 
 import collections
 import math
-from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -59,9 +59,9 @@ real one: it oscillates with it.)"""
 _DRAWS = 18  # normals per sample: bias walk, wander, white position, velocity, attitude, rates (3 each)
 
 
-@dataclass(frozen=True, slots=True)
-class EstimatedState:
-    """What the autopilot reports: NED position/velocity, ZYX Euler, FRD body rates."""
+class EstimatedState(NamedTuple):
+    """What the autopilot reports: NED position/velocity, ZYX Euler, FRD body rates (a named
+    tuple: made every controller cycle)."""
 
     time_s: float
     position_ned: Vec3
@@ -79,9 +79,10 @@ class EstimatedState:
         )
 
 
-def exact_estimate(time_s: float, position_ned, velocity_ned, quaternion, body_rates) -> EstimatedState:
-    """The truth in the estimate's form (noise off)."""
-    roll, pitch, yaw = frames.euler_from_quaternion(quaternion)
+def exact_estimate(time_s: float, position_ned, velocity_ned, quaternion, body_rates, euler=None) -> EstimatedState:
+    """The truth in the estimate's form (noise off); ``euler``: the quaternion's (roll, pitch,
+    yaw) if already known."""
+    roll, pitch, yaw = frames.euler_from_quaternion(quaternion) if euler is None else euler
     return EstimatedState(
         time_s, tuple(position_ned), tuple(velocity_ned), roll, pitch, yaw, tuple(body_rates), tuple(quaternion)
     )

@@ -131,44 +131,46 @@ def run_scenario(
     alarm = WindAlarm.from_config(config, math.radians(plant_config.autopilot.angle_max_deg))
     period = 1.0 / config.controller.rate_hz
     n = int(round(duration / period)) + 1
-    rows = {k: np.zeros((n, w)) for k, w in (("p", 3), ("r", 3), ("v", 3), ("a", 3), ("c", 4), ("f", 2), ("ft", 3))}
-    t_log = np.zeros(n)
-    landing = np.zeros(n, dtype=bool)
+    # one row per cycle into Python lists (a numpy row write costs ~1 us, seven per cycle)
+    t_log: list[float] = []
+    rows: tuple[list, ...] = ([], [], [], [], [], [], [])
+    p_log, r_log, v_log, a_log, c_log, f_log, ft_log = rows
+    landing: list[bool] = []
     land_from: tuple[float, Reference] | None = None
     landed = None if not scenario.land_on_alarm else False
     last_time = None
-    k = 0
+    mass_g = config.vehicle.mass_kg * GRAVITY_M_S2
     for k in range(n):
-        est = quad.estimate()
-        state = est.to_vehicle_state()
+        state = quad.estimate().to_vehicle_state()
         t = quad.time_s
         dt = period if last_time is None else state.time_s - last_time
         last_time = state.time_s
         if k == 0:  # engage bumplessly on the hovering vehicle (docs/method.md#engagement)
             traj = join_from_state(traj, state, t, config.controller.engagement)
             cc = math.cos(state.roll) * math.cos(state.pitch)
-            ctl.engage(state, traj.reference(t), config.vehicle.mass_kg * GRAVITY_M_S2 / cc)
+            ctl.engage(state, traj.reference(t), mass_g / cc)
         ref = traj.reference(t)
         if land_from is not None:
             t0, ref0 = land_from
             z = min(0.5, ref0.position_ned[2] + LAND_SPEED_M_S * (t - t0))  # down to below ground
             ref = Reference((ref0.position_ned[0], ref0.position_ned[1], z), (0.0, 0.0, LAND_SPEED_M_S), yaw=ref0.yaw)
         cmd = ctl.update(state, ref, dt)
-        event = alarm.update(t, ctl.wind_force_estimate_n)
+        force_estimate = ctl.wind_force_estimate_n
+        event = alarm.update(t, force_estimate)
         if event is not None:
             log.info("%s t=%.2f s: %s", controller, t, event.message())
             if alarm.alarmed and scenario.land_on_alarm and land_from is None:
                 land_from = (t, ref)
         truth = quad.truth
-        t_log[k] = t
-        rows["p"][k] = truth.position_ned
-        rows["r"][k] = ref.position_ned
-        rows["v"][k] = truth.velocity_ned
-        rows["a"][k] = (truth.roll, truth.pitch, truth.yaw)
-        rows["c"][k] = (cmd.roll, cmd.pitch, cmd.yaw, cmd.thrust_n)
-        rows["f"][k] = ctl.wind_force_estimate_n
-        rows["ft"][k] = quad.wind_force_n
-        landing[k] = land_from is not None
+        t_log.append(t)
+        p_log.append(truth.position_ned)
+        r_log.append(ref.position_ned)
+        v_log.append(truth.velocity_ned)
+        a_log.append((truth.roll, truth.pitch, truth.yaw))
+        c_log.append((cmd.roll, cmd.pitch, cmd.yaw, cmd.thrust_n))
+        f_log.append(force_estimate)
+        ft_log.append(quad.wind_force_n)
+        landing.append(land_from is not None)
         if land_from is not None and truth.on_ground:
             landed = True
             break
@@ -176,18 +178,18 @@ def run_scenario(
             quaternion_from_euler(cmd.roll, cmd.pitch, cmd.yaw), throttle_scale * cmd.thrust_n / quad.max_thrust_n
         )
         quad.advance(period)
-    m = k + 1
+    p, r, v, a, c, f, ft = (np.array(x, dtype=float).reshape(len(x), w) for x, w in zip(rows, (3, 3, 3, 3, 4, 2, 3)))
     return RunLog(
         controller,
-        t_log[:m],
-        rows["p"][:m],
-        rows["r"][:m],
-        rows["v"][:m],
-        rows["a"][:m],
-        rows["c"][:m],
-        rows["f"][:m],
-        rows["ft"][:m],
-        landing[:m],
+        np.array(t_log),
+        p,
+        r,
+        v,
+        a,
+        c,
+        f,
+        ft,
+        np.array(landing, dtype=bool),
         (alarm.warn_force_n, alarm.alarm_force_n),
         alarm.alarm_time_s,
         alarm.warning_episodes,
