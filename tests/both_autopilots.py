@@ -19,7 +19,8 @@ from real_sitl_harness import SITL_PARAMS, ground_station
 from stwind_companion import compare
 
 WATCHDOG_LUA = Path(compare.__file__).resolve().parent / "service" / "stwind_watchdog.lua"
-AUTOPILOTS = ["fake", pytest.param("real", marks=pytest.mark.real_sitl)]
+AUTOPILOTS = [pytest.param("fake", marks=pytest.mark.slow), pytest.param("real", marks=pytest.mark.real_sitl)]
+"""Both twins fly free-running flights of a minute or more: the slow tier."""
 
 
 class FakeLinks:

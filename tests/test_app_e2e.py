@@ -15,6 +15,7 @@ from typing import NamedTuple
 
 import numpy as np
 import pytest
+from pacing import paced
 from sitl_client import FAST_BOOT_EARLY_GPS
 
 from sitl.autopilot.params import PAPER_VEHICLE_AUTOPILOT
@@ -349,7 +350,7 @@ def test_link_cut(tmp_path, cut_s, expect):
     def cut(run):
         run.autopilot.faults.cut_link(run.flight.supervisor.mission_start_s + 5.0, cut_s)
 
-    run = Run(tmp_path, cfg, mission="hover", speedup=5.0, on_tracking=cut)
+    run = Run(tmp_path, cfg, mission="hover", speedup=paced(5.0), on_tracking=cut)
     o = run.outcome
     states = [s for s, _ in run.states]
     assert o.ok and o.touchdown_time_s is not None, o

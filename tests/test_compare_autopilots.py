@@ -6,6 +6,7 @@ from the flight logs, vehicle time). One flight per autopilot per case."""
 from __future__ import annotations
 
 import pytest
+from pacing import paced
 
 from stwind_companion import compare
 
@@ -23,7 +24,9 @@ IDS = [f"{w:g}-{k}" for w, k, _ in CASES]
 @pytest.fixture(scope="module")
 def comparison(arducopter_binary, tmp_path_factory):
     # speed-up 8 keeps the suite's wall time (both autopilots keep up on 2 cores)
-    return compare.compare(list(WINDS_M_S), arducopter_binary, speedup=8.0, workdir=tmp_path_factory.mktemp("compare"))
+    return compare.compare(
+        list(WINDS_M_S), arducopter_binary, speedup=paced(8.0), workdir=tmp_path_factory.mktemp("compare")
+    )
 
 
 def _assert_band(row: dict, figure: str, tolerance: float) -> None:

@@ -17,6 +17,7 @@ import numpy as np
 import pytest
 from both_autopilots import AUTOPILOTS, autopilot
 from mavlink_relay import MavlinkRelay
+from pacing import paced
 from pymavlink import mavutil
 from real_sitl_harness import COMPANION_3KG, ground_station, start_companion, write_config
 from test_real_sitl_faults import ALARM_3KG, WIND_M_S, Watch, window, xy_error
@@ -28,7 +29,7 @@ LATENCY_STEPS_S = (0.05, 0.10, 0.20)
 STEP_S = 30.0
 STEADY_FROM_S = 10.0
 """Into each step: the median of the probes and the transient have settled by then."""
-SPEEDUP = 4.0
+SPEEDUP = paced(4.0)
 """A stall of a busy host counts ``speed-up`` times in vehicle time, in the relay as in
 the companion: these tests measure the laws' latency, not the host's."""
 NO_DELAY_STEADY_M = 0.015

@@ -17,6 +17,7 @@ import struct
 import sys
 
 import pytest
+from pacing import paced
 from pymavlink.mavftp import MAVFTP
 from sitl_client import Client, fast_config, mavlink
 
@@ -170,7 +171,7 @@ def _fake_param_types(fa) -> dict[str, int]:
 
 
 def test_fake_serves_the_parameter_file_over_mavftp():
-    with FakeAutopilot(fast_config(), ["udpin:127.0.0.1:0"], speedup=5.0) as fa:
+    with FakeAutopilot(fast_config(), ["udpin:127.0.0.1:0"], speedup=paced(5.0)) as fa:
         client = Client(fa.port)
         names, pdata = ftp_script(client)
         client.close()
@@ -185,7 +186,7 @@ def test_fake_serves_the_parameter_file_over_mavftp():
 
 def test_fake_parameter_file_values_and_defaults():
     """Values at the first read, defaults the boot values, pads where a value would straddle a read."""
-    with FakeAutopilot(fast_config(), ["udpin:127.0.0.1:0"], speedup=5.0) as fa:
+    with FakeAutopilot(fast_config(), ["udpin:127.0.0.1:0"], speedup=paced(5.0)) as fa:
         client = Client(fa.port)
         assert client.set_param("GUID_OPTIONS", 8) == 8
         assert client.set_param("GUID_TIMEOUT", 1.5) == 1.5
@@ -230,7 +231,7 @@ def test_real_firmware_answers_the_same_mavftp_script(real_sitl):
     names, pdata = ftp_script(client)
     client.close()
     real_types = {name.decode(): ptype for name, _, ptype in pdata.params}
-    with FakeAutopilot(fast_config(), ["udpin:127.0.0.1:0"], speedup=5.0) as fa:
+    with FakeAutopilot(fast_config(), ["udpin:127.0.0.1:0"], speedup=paced(5.0)) as fa:
         fake_client = Client(fa.port)
         fake_names, fake_pdata = ftp_script(fake_client)
         fake_client.close()
@@ -243,7 +244,7 @@ def test_real_firmware_answers_the_same_mavftp_script(real_sitl):
 
 # --- MAVProxy ----------------------------------------------------------------------------
 
-MAVPROXY_SPEEDUP = 5.0
+MAVPROXY_SPEEDUP = paced(5.0)
 """Vehicle seconds per wall second for both vehicles (MAVProxy's own timers are wall time)."""
 PARAMS_WITHIN_S = 10.0
 """``param show`` answers this soon (vehicle time) after MAVProxy sees the vehicle. Without

@@ -14,6 +14,7 @@ import random
 import socket
 
 import pytest
+from pacing import paced
 from sitl_client import Client, fast_config, mavlink
 
 from sitl.server import FakeAutopilot, links
@@ -112,7 +113,7 @@ def vehicle_url(request):
         yield sitl.url(1), None
         clock.close()
         return
-    with FakeAutopilot(fast_config(), ["tcpin:127.0.0.1:0"], speedup=5.0) as fa:
+    with FakeAutopilot(fast_config(), ["tcpin:127.0.0.1:0"], speedup=paced(5.0)) as fa:
         yield f"tcp:127.0.0.1:{fa.port}", fa
         assert fa.error is None
 
@@ -138,7 +139,10 @@ def test_fake_receive_buffer_is_bounded_and_drops_the_oldest():
     behind the flood, is still answered once its latency is over."""
     peak = []
     with FakeAutopilot(
-        fast_config(), ["tcpin:127.0.0.1:0"], speedup=5.0, on_step=lambda s: peak.append(s.links[0].buffered_in_bytes)
+        fast_config(),
+        ["tcpin:127.0.0.1:0"],
+        speedup=paced(5.0),
+        on_step=lambda s: peak.append(s.links[0].buffered_in_bytes),
     ) as fa:
         client = Client(f"tcp:127.0.0.1:{fa.port}")
         assert client.recv("HEARTBEAT", 10.0) is not None

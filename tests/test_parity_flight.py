@@ -257,13 +257,14 @@ def fly(client: Client, hover_guess: float, ready_text: str = "EKF3 IMU0 is usin
 # --- the parity tests -------------------------------------------------------------------------
 
 import pytest  # noqa: E402
+from pacing import paced  # noqa: E402
 from sitl_client import FAST_BOOT  # noqa: E402
 
 from sitl.ardupilot import ArduCopterSitl  # noqa: E402
 from sitl.config import load_sitl_config  # noqa: E402
 
-FAKE_SPEEDUP = 10.0
-REAL_SPEEDUP = 8.0
+FAKE_SPEEDUP = paced(10.0)
+REAL_SPEEDUP = paced(8.0)
 """A ground station's scripted flight, no companion in the loop: the real firmware keeps
 its own pace at 8x (as the autopilot comparison flies it)."""
 SITL_3KG = Path(__file__).resolve().parent.parent / "config" / "vehicles" / "sitl-plus-3kg.yaml"

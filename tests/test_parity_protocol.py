@@ -18,13 +18,14 @@ import time
 from dataclasses import dataclass
 
 import pytest
+from pacing import paced
 from sitl_client import Client, mavlink
 
 from sitl.ardupilot import ArduCopterSitl
 from sitl.config import load_sitl_config
 from sitl.server import FakeAutopilot
 
-FAKE_SPEEDUP = 10.0
+FAKE_SPEEDUP = paced(10.0)
 REAL_PARAMS = {"MOT_THST_HOVER": 0.35}
 """ArduCopter's compiled default (AP_MotorsMulticopter.h), which SITL's copter.parm sets
 to 0.39 for its 3 kg frame: restored so both report the firmware's default."""
@@ -213,7 +214,9 @@ def vehicle(request, tmp_path_factory):
         request.getfixturevalue("real_sitl_netns")
         # speed-up 2: the boot timeline is asserted event by event, and at 5x a busy machine
         # let the firmware run past an event before the test looked for it
-        sitl = ArduCopterSitl(binary, tmp_path_factory.mktemp("parity") / "sitl", REAL_PARAMS, speedup=2.0).start()
+        sitl = ArduCopterSitl(
+            binary, tmp_path_factory.mktemp("parity") / "sitl", REAL_PARAMS, speedup=paced(2.0)
+        ).start()
         try:
             links = _clients([sitl.url(0), sitl.url(1), sitl.url(2)])  # SERIAL0 first: it starts the clock
             yield Vehicle("real", _start_clock(links))

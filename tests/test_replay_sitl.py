@@ -13,6 +13,7 @@ import time
 
 import numpy as np
 import pytest
+from pacing import paced
 
 os.environ.setdefault("MAVLINK20", "1")
 from pymavlink.dialects.v20 import ardupilotmega as mavlink  # noqa: E402
@@ -42,7 +43,10 @@ STREAMS_HZ = {
 def sitl_tlog(tmp_path_factory):
     path = tmp_path_factory.mktemp("sitl") / "flight.tlog"
     wind = ForceWind(RampForce((0.0, 3.0, 0.0), 5.0, 2.0), DragModel.from_config(PLANT.sim.drag))
-    with FakeAutopilot(PLANT, speedup=10.0, airborne=True, wind=wind, noise=True, seed=4) as fa, path.open("wb") as out:
+    with (
+        FakeAutopilot(PLANT, speedup=paced(10.0), airborne=True, wind=wind, noise=True, seed=4) as fa,
+        path.open("wb") as out,
+    ):
         client = Client(fa.port)
         try:
             for msg_id, hz in STREAMS_HZ.items():

@@ -13,6 +13,7 @@ import threading
 
 import pytest
 import yaml
+from pacing import paced
 from sitl_client import QUICK_BOOT
 
 from sitl.autopilot.params import PAPER_VEHICLE_AUTOPILOT
@@ -23,7 +24,7 @@ from stwind_companion.config import load_config
 from stwind_companion.service import check_autopilot
 from stwind_companion.service.check import FAIL, INFO, PASS, CheckReport, run_check
 
-SPEEDUP = 10.0
+SPEEDUP = paced(10.0)
 KEY_HEX = "5a" * 32
 
 

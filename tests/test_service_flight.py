@@ -19,6 +19,7 @@ import time
 
 import pytest
 import yaml
+from pacing import paced
 from sitl_client import FAST_BOOT
 from test_service_notify import NotifyListener
 
@@ -252,7 +253,7 @@ def test_restart_in_flight_applies_the_policy_and_never_reengages(tmp_path, enga
         tmp_path,
         companion_overrides(supervisor={"engage": engage}, service={"on_restart_in_flight": policy}),
         airborne=True,
-        speedup=10.0,
+        speedup=paced(10.0),
     )
     fa = run.fa
     assert fa.firmware.armed and fa.firmware.mode == MODES["GUIDED"]

@@ -18,6 +18,7 @@ import numpy as np
 import pytest
 from both_autopilots import AUTOPILOTS, autopilot
 from mavlink_relay import MavlinkRelay
+from pacing import paced
 from pymavlink import mavutil
 from real_sitl_harness import COMPANION_3KG, ground_station, start_companion, write_config
 from test_real_sitl_faults import (
@@ -31,7 +32,7 @@ from test_real_sitl_faults import (
 )
 
 mavlink = mavutil.mavlink
-SPEEDUP = 4.0
+SPEEDUP = paced(4.0)
 """As the latency tests: a stall of a busy host must not look like the cut."""
 MODE_BRAKE = 17
 CUT_S = 5.0
