@@ -2,8 +2,10 @@
 
 - each controller's ``update()``: median and p99 in microseconds, on a state sequence
   from a real closed-loop run (so the laws take their real branches);
-- the in-process simulator's speed as a multiple of real time (paper-circle, 5 N), and
-  the campaign engine's per core against it (with the ``campaign`` extra installed);
+- the in-process simulator's speed as a multiple of real time (paper-circle, 5 N), with
+  the plant compiled (numba, the ``campaign`` extra) and in plain Python, and the
+  campaign engine's per core against the plain-Python single run, with Dask's overhead
+  per run (with the ``campaign`` extra installed; :mod:`stwind_companion.campaign.bench`);
 - the companion's loop latency, telemetry received -> setpoint sent, over loopback
   (:func:`stwind_companion.app.latency.measure_loop_latency`);
 - ``replay`` speed in seconds per minute of flight, on the given logs (default: the
@@ -99,10 +101,17 @@ def bench_controllers(config, samples: int) -> dict:
 def bench_simulator(config, sim_seconds: float = 40.0) -> dict:
     from stwind_companion.simulation import get_scenario, run_scenario
 
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     run_scenario(config, get_scenario("paper-circle"), "sta-observer", wind_n=5.0, duration_s=sim_seconds)
-    wall = time.perf_counter() - t0
-    return {"sim_seconds": sim_seconds, "wall_seconds": wall, "real_time_factor": sim_seconds / wall}
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+    # the CPU time too: on shared cores the wall time also counts other processes' turns
+    return {
+        "sim_seconds": sim_seconds,
+        "wall_seconds": wall,
+        "real_time_factor": sim_seconds / wall,
+        "cpu_seconds": cpu,
+        "sim_s_per_cpu_s": sim_seconds / cpu,
+    }
 
 
 def main(args) -> int:
@@ -118,10 +127,12 @@ def main(args) -> int:
     log.info("timing the in-process simulator")
     result["simulator"] = bench_simulator(config)
     if importlib.util.find_spec("dask") is not None:
-        from stwind_companion.campaign.bench import bench_campaign
+        from stwind_companion.campaign.bench import bench_campaign, bench_plain_python_simulator
 
+        log.info("timing the in-process simulator with the plant in plain Python")
+        result["simulator_plain_python"] = bench_plain_python_simulator()
         log.info("timing the campaign engine on a LocalCluster")
-        result["campaign"] = bench_campaign(result["simulator"]["real_time_factor"])
+        result["campaign"] = bench_campaign(result["simulator_plain_python"])
     log.info("timing the loop latency over loopback (%d setpoints)", args.latency_samples)
     from stwind_companion.app.latency import measure_loop_latency
 
@@ -144,11 +155,15 @@ def main(args) -> int:
         f"simulator: {s['sim_seconds']:.0f} s simulated in {s['wall_seconds']:.2f} s wall = {s['real_time_factor']:.1f}x real time"
     )
     if "campaign" in result:
-        c = result["campaign"]
+        p, c = result["simulator_plain_python"], result["campaign"]
+        print(f"simulator, plant in plain Python: {p['real_time_factor']:.1f}x real time")
         print(
             f"campaign engine: {c['runs']} runs on {c['workers']} workers, {c['sim_s_per_wall_s_per_core']:.1f} simulated s per wall s "
-            f"per core ({c['sim_s_per_wall_s_per_core_with_startup']:.1f} with cluster start-up, {c['run_sim_s_per_wall_s']:.1f} inside "
-            f"the runs) = {c['ratio']:.2f}x the single run"
+            f"per core ({c['run_sim_s_per_wall_s']:.1f} inside the runs; workers prepared in {c['worker_prepare_seconds']:.1f} s) "
+            f"= {c['ratio']:.2f}x the plain-Python single run; Dask overhead {c['dask_overhead_per_run_percent']:.1f} % of a run "
+            f"({1e3 * c['dask_overhead_per_run_seconds']:.1f} ms, idle tail included; "
+            f"{c['dask_own_overhead_per_run_percent']:.1f} % between and around tasks); per CPU second (other load aside) "
+            f"{c['sim_s_per_cpu_s']:.1f} against {p['sim_s_per_cpu_s']:.1f} = {c['cpu_ratio']:.2f}x"
         )
     for kind, r in result["loop_latency"].items():
         if isinstance(r, dict) and "median_us" in r:

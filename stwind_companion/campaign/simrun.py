@@ -207,6 +207,11 @@ def run_one(params: dict, overrides: dict) -> dict:
     return row
 
 
+def prepare_worker() -> None:
+    """Import the simulator and load (or compile) the plant's kernels: a short run, not recorded."""
+    run_scenario(load_config(None), get_scenario("hover"), "pid", duration_s=0.1)
+
+
 def run_batch(runs: list[dict], overrides: dict) -> list[dict]:
     """Runs one after the other in this process: the unit of work of one Dask task.
 
