@@ -15,9 +15,11 @@ import json
 import math
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 from pymavlink import mavutil
 from real_sitl_harness import (
     COMPANION_3KG,
@@ -32,7 +34,10 @@ from real_sitl_harness import (
     write_config,
 )
 
+from stwind_companion.config import load_config
+
 pytestmark = [pytest.mark.real_sitl, pytest.mark.slow]
+REPO = Path(__file__).resolve().parent.parent
 
 CIRCLE_WINDS_M_S = (0.0, 5.0, 9.2)
 CIRCLE_ANGLE_MAX_CDEG = 4500
@@ -60,13 +65,14 @@ def circle_flights(arducopter_binary, real_sitl_netns, tmp_path_factory):
 
     flights = {}
 
-    def fly(wind: float):
-        if wind not in flights:
+    def fly(wind: float, gains: dict | None = None):
+        key = (wind, json.dumps(gains, sort_keys=True))
+        if key not in flights:
             work = tmp_path_factory.mktemp(f"circle-{wind:g}")
             params = {**SITL_PARAMS, "SIM_WIND_SPD": wind, "ANGLE_MAX": CIRCLE_ANGLE_MAX_CDEG}
             sitl = ArduCopterSitl(arducopter_binary, work / "sitl", params, speedup=_speedup())
             with sitl:
-                config = write_config(work, COMPANION_3KG)
+                config = write_config(work, COMPANION_3KG, gains or {})
                 run = start_companion(
                     work, sitl.url(0), config, "--engage", "auto", "--mission", "circle", speedup=_speedup()
                 )
@@ -74,8 +80,8 @@ def circle_flights(arducopter_binary, real_sitl_netns, tmp_path_factory):
                     run.wait(timeout_s=400.0 / _speedup() + 60.0)
                 finally:
                     run.kill()
-            flights[wind] = (run, sitl)
-        return flights[wind]
+            flights[key] = (run, sitl)
+        return flights[key]
 
     return fly
 
@@ -102,6 +108,27 @@ def test_circle_in_wind(circle_flights, wind):
         assert fig.mean_wind_estimate_n == pytest.approx(fig.tilt_balance_force_n, rel=0.03), fig
     else:
         assert fig.mean_wind_estimate_n <= 0.03 * SITL_MASS_KG * GRAVITY, fig  # below 3 % of the weight
+
+
+def test_tuned_gains_fly_the_real_firmware(circle_flights, tmp_path):
+    """The gains ``tune`` found for this frame on the in-process simulator
+    (config/gains/sitl-plus-3kg.yaml) fly the real firmware's 5 m/s circle no worse than
+    the defaults: steady RMSE within 10 % of theirs (flight-to-flight scatter is ~3 %),
+    every thrust command at least 1 N inside the limits."""
+    gains = yaml.safe_load((REPO / "config" / "gains" / "sitl-plus-3kg.yaml").read_text())
+    tuned, _ = circle_flights(5.0, {"controller": gains["controller"]})
+    default, _ = circle_flights(5.0)
+    assert tuned.returncode == 0 and tuned.summary["outcome"].startswith("landed"), tuned.output[-3000:]
+    fig_tuned = tracking_figures(tuned.cycles(), SITL_MASS_KG)
+    fig_default = tracking_figures(default.cycles(), SITL_MASS_KG)
+    assert fig_tuned.rmse_steady_m <= 1.10 * fig_default.rmse_steady_m, (fig_tuned, fig_default)
+    limits = load_config(write_config(tmp_path, COMPANION_3KG, {"controller": gains["controller"]})).limits
+    c = tuned.cycles()
+    thrust = c["cmd_thrust_n"][c["state"] == "TRACKING"]
+    assert thrust.size and limits.thrust_min_n + 1.0 < thrust.min() and thrust.max() < limits.thrust_max_n - 1.0, (
+        thrust.min(),
+        thrust.max(),
+    )
 
 
 @pytest.mark.parametrize("wind", CIRCLE_WINDS_M_S)
