@@ -136,6 +136,7 @@ def fly(params: dict, overrides: dict):
         duration_s=params["duration_s"],
         plant_config=plant,
         throttle_scale=1.0 + params["hover_throttle_error"],
+        telemetry_drop_rate=params["telemetry_drop_rate"],
     )
     return run, config
 

@@ -82,13 +82,17 @@ DIMENSIONS: dict[str, Dimension] = {
     "seed": Dimension("int", None, 0, 2**31 - 1, help="noise and turbulence seed (default sim.seed)"),
     "duration_s": Dimension("float", None, 0.1, 3600.0, help="s, the scenario's duration"),
     "land_on_alarm": Dimension("bool", None, help="descend when the alarm fires (default the scenario's)"),
+    "telemetry_drop_rate": Dimension(
+        "float",
+        0.0,
+        0.0,
+        0.9,
+        help="fraction of the estimates the controller does not get (drawn from seed); the last setpoint is held",
+    ),
 }
 
 REJECTED: dict[str, str] = {
-    "drop_rate": "the in-process simulator has no telemetry link to drop samples from: its controller reads "
-    "every estimate (dropped telemetry is flown over MAVLink, autopilot.faults.drop_out_fraction "
-    "of the fake autopilot)",
-    "telemetry_drop_rate": "see drop_rate",
+    "drop_rate": "the dimension is telemetry_drop_rate (the estimates the controller does not get)",
 }
 
 TOP_KEYS = (

@@ -26,6 +26,9 @@ log = logging.getLogger(__name__)
 
 LAND_SPEED_M_S = 0.5
 """Descent rate after the wind alarm in the in-process runs (ArduCopter LAND_SPEED)."""
+_DROP_STREAM = 0x64726F70
+"""Mixed into the run's seed for the dropped-telemetry draws: a stream of its own, apart
+from the noise's and the turbulence's."""
 
 
 @dataclass
@@ -102,6 +105,7 @@ def run_scenario(
     duration_s: float | None = None,
     plant_config=None,
     throttle_scale: float = 1.0,
+    telemetry_drop_rate: float = 0.0,
 ) -> RunLog:
     """Fly ``scenario`` with the named controller; deterministic for a given seed.
 
@@ -110,6 +114,11 @@ def run_scenario(
     :func:`~stwind_companion.simulation.configs.default_plant`), whose ANGLE_MAX sets
     the alarm levels as the autopilot's would on connect. ``throttle_scale`` multiplies
     the throttle the plant receives, as a stale hover throttle in the thrust mapping does.
+
+    ``telemetry_drop_rate``: the fraction of the estimates the controller does not get
+    (each cycle's, bar the first, drawn from the run's seed), as telemetry lost on the
+    link: no control cycle then, the plant holds the last setpoint, and the next cycle's
+    dt spans the gap. The rows go on every period (truth, reference, the held command).
     """
     from sitl.plant.quadrotor import SimulatedQuadrotor
 
@@ -140,11 +149,14 @@ def run_scenario(
     landed = None if not scenario.land_on_alarm else False
     last_time = None
     mass_g = config.vehicle.mass_kg * GRAVITY_M_S2
+    drops = np.random.default_rng([seed, _DROP_STREAM]) if telemetry_drop_rate > 0.0 else None
     for k in range(n):
-        state = quad.estimate().to_vehicle_state()
+        received = k == 0 or drops is None or drops.random() >= telemetry_drop_rate
         t = quad.time_s
-        dt = period if last_time is None else state.time_s - last_time
-        last_time = state.time_s
+        if received:
+            state = quad.estimate().to_vehicle_state()
+            dt = period if last_time is None else state.time_s - last_time
+            last_time = state.time_s
         if k == 0:  # engage bumplessly on the hovering vehicle (docs/method.md#engagement)
             traj = join_from_state(traj, state, t, config.controller.engagement)
             cc = math.cos(state.roll) * math.cos(state.pitch)
@@ -154,13 +166,14 @@ def run_scenario(
             t0, ref0 = land_from
             z = min(0.5, ref0.position_ned[2] + LAND_SPEED_M_S * (t - t0))  # down to below ground
             ref = Reference((ref0.position_ned[0], ref0.position_ned[1], z), (0.0, 0.0, LAND_SPEED_M_S), yaw=ref0.yaw)
-        cmd = ctl.update(state, ref, dt)
-        force_estimate = ctl.wind_force_estimate_n
-        event = alarm.update(t, force_estimate)
-        if event is not None:
-            log.info("%s t=%.2f s: %s", controller, t, event.message())
-            if alarm.alarmed and scenario.land_on_alarm and land_from is None:
-                land_from = (t, ref)
+        if received:
+            cmd = ctl.update(state, ref, dt)
+            force_estimate = ctl.wind_force_estimate_n
+            event = alarm.update(t, force_estimate)
+            if event is not None:
+                log.info("%s t=%.2f s: %s", controller, t, event.message())
+                if alarm.alarmed and scenario.land_on_alarm and land_from is None:
+                    land_from = (t, ref)
         truth = quad.truth
         t_log.append(t)
         p_log.append(truth.position_ned)
@@ -174,9 +187,10 @@ def run_scenario(
         if land_from is not None and truth.on_ground:
             landed = True
             break
-        quad.set_attitude_target(
-            quaternion_from_euler(cmd.roll, cmd.pitch, cmd.yaw), throttle_scale * cmd.thrust_n / quad.max_thrust_n
-        )
+        if received:
+            quad.set_attitude_target(
+                quaternion_from_euler(cmd.roll, cmd.pitch, cmd.yaw), throttle_scale * cmd.thrust_n / quad.max_thrust_n
+            )
         quad.advance(period)
     p, r, v, a, c, f, ft = (np.array(x, dtype=float).reshape(len(x), w) for x, w in zip(rows, (3, 3, 3, 3, 4, 2, 3)))
     return RunLog(
