@@ -179,7 +179,7 @@ mavlink:                            # the companion's MAVLink link (docs/arducop
   connect: "udpin:0.0.0.0:14550"
   baud: 921600                      # baud for a serial URL that gives none
   # The companion shares the vehicle's sysid with MAV_COMP_ID_ONBOARD_COMPUTER (191)
-  # (reference 6); never 255, whose heartbeat would drive ArduCopter's GCS failsafe.
+  # (docs/arducopter.md#the-companions-identity); never 255, whose heartbeat would drive ArduCopter's GCS failsafe.
   source_system: 1
   source_component: 191
   target_system: 1                  # the autopilot's sysid (SYSID_THISMAV / MAV_SYSID)
@@ -237,7 +237,7 @@ supervisor:                         # state machine
   # EKF_STATUS_REPORT flags that must all be set: ATTITUDE|VEL_HORIZ|VEL_VERT|
   # POS_HORIZ_REL|POS_HORIZ_ABS|POS_VERT_ABS|PRED_POS_HORIZ_REL|PRED_POS_HORIZ_ABS = 831,
   # as ArduPilot's autotest wait_ekf_happy; CONST_POS_MODE (128) and UNINITIALIZED
-  # (1024) must be clear (reference 5).
+  # (1024) must be clear (docs/arducopter.md#telemetry-and-streams).
   ekf_required_flags: 831
   healthy_timeout_s: 120.0          # s, give up waiting for a healthy vehicle (real EKF: ~40 s)
   arm_retry_s: 2.0                  # s, re-try arming while pre-arm checks refuse

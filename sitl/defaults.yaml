@@ -29,7 +29,7 @@ sim:                                # the simulated plant (sitl), docs/method.md
   inner_loop: ardupilot             # ardupilot (default) | paper-sta
   thrust_expo: 0.65                 # MOT_THST_EXPO of the simulated ESC/motor curve
 
-  attitude:                         # ArduCopter AC_AttitudeControl (reference 8), sitl.plant.inner_loop
+  attitude:                         # ArduCopter AC_AttitudeControl (docs/arducopter.md#attitude-and-position-controllers), sitl.plant.inner_loop
     # Shaping and angle loop: ArduCopter's defaults. The rate loops' outputs are normalised
     # mixer units (1 = full differential authority), so their gains depend on the
     # airframe: ArduCopter's defaults suit its default 3 kg SITL frame (~200 rad/s^2 of

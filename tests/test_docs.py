@@ -19,7 +19,7 @@ import pytest
 
 REPO = Path(__file__).resolve().parent.parent
 DOCS = REPO / "docs"
-SUFFIXES = {".py", ".md", ".yaml"}
+SUFFIXES = {".py", ".md", ".yaml", ".toml", ".lua", ".service", ".sh"}
 SKIP_DIRS = {".git", "build", "dist", "__pycache__", ".pytest_cache", ".hypothesis", ".eggs", "out", "stwind-demo"}
 SKIP_PATHS = {REPO / "tests" / "data"}
 CITATION = re.compile(r"docs/([A-Za-z0-9_.-]+)\.md#([A-Za-z0-9_-]+)")
@@ -32,7 +32,7 @@ KNOWN_CITATIONS = {
     ("arducopter", "guided-timeout"),
 }
 """Citations the code is known to make: the scan must find them (it is not vacuous)."""
-OUTSIDE_POINTER = re.compile(r"SP[E]C|issue [0-9]|reference[ ]notes")
+OUTSIDE_POINTER = re.compile(r"SP[E]C|issue [0-9]|reference[ ]notes|\(reference[ ][0-9]|reference[ ]section[ ][0-9]")
 """Pointers to documents that are not in the repository (a specification, an issue
 tracker, notes): each must be replaced by what it means or by a docs/ citation. The
 character classes keep this line from matching itself."""

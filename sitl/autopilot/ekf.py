@@ -1,7 +1,7 @@
 """The fake firmware's EKF status: start-up timeline, unhealthy spells, GPS glitches.
 
 There is no filter here: the plant's state estimate is what the "EKF" outputs. What is
-modelled is what a companion can see of an EKF (reference section 5, observed section):
+modelled is what a companion can see of an EKF (docs/arducopter.md#telemetry-and-streams):
 
 - the start-up timeline (``config.autopilot.boot``, measured on ArduCopter 4.7-dev SITL):
   UNINITIALIZED (0x400) until the attitude is initialised, then attitude, velocity and

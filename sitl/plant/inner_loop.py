@@ -175,7 +175,7 @@ def _shaped_rate(err: float, ff: float, prev: float, acc: float, input_p: float,
 
 @kernel
 def ardupilot_torque(s, p, q_body, gyro) -> tuple[float, float, float]:
-    """AC_AttitudeControl_Multi, simplified where noted (reference section 8).
+    """AC_AttitudeControl_Multi, simplified where noted (docs/arducopter.md#attitude-and-position-controllers).
 
     Per step:
     1. input shaping (``input_quaternion``): the error from the shaped target to the

@@ -23,7 +23,7 @@ from the parser as BAD_DATA and is counted, never raised; the parser resynchroni
 the next frame start. With a signing key (config
 ``autopilot.signing_key_hex``, SETUP_SIGNING, or the Python API) every message sent is
 signed and unsigned or badly signed input is dropped, except RADIO_STATUS / RADIO as
-ArduPilot's ``accept_unsigned_callback`` does on a non-USB link (reference section 7).
+ArduPilot's ``accept_unsigned_callback`` does on a non-USB link (docs/arducopter.md#signing).
 """
 
 from __future__ import annotations

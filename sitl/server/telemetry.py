@@ -7,7 +7,7 @@ asks, by MAV_CMD_SET_MESSAGE_INTERVAL (per link, microseconds) or REQUEST_DATA_S
 when the EKF origin is set. All times are SIM time: ``time_boot_ms`` counts sim milliseconds since boot, which
 is how a client knows the simulator's clock at any speed-up or in lock-step.
 
-Frames and units (reference section 5): LOCAL_POSITION_NED in m / m/s NED relative to
+Frames and units (docs/arducopter.md#telemetry-and-streams): LOCAL_POSITION_NED in m / m/s NED relative to
 the EKF origin (the plant's origin, at ground level below the start point), sent only
 once the EKF has a position; GLOBAL_POSITION_INT in degE7 / mm AMSL / mm above home /
 cm/s; ATTITUDE in rad; ATTITUDE_TARGET echoes the attitude flown and ``thrust`` =

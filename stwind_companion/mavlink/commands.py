@@ -227,7 +227,7 @@ class HeartbeatConfirmed(CommandLong):
 
 
 class SetMode(HeartbeatConfirmed):
-    """DO_SET_MODE(custom mode), confirmed by HEARTBEAT.custom_mode (reference 3).
+    """DO_SET_MODE(custom mode), confirmed by HEARTBEAT.custom_mode (docs/arducopter.md#modes-and-mode-changes).
 
     When no try got any COMMAND_ACK, one legacy SET_MODE message is sent (real
     ArduCopter changes mode on it without an ACK) and a heartbeat alone confirms.

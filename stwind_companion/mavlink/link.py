@@ -5,8 +5,8 @@ One :class:`MavlinkLink` wraps a pymavlink connection opened from a URL
 (``udpin:0.0.0.0:14550``, ``udpout:HOST:PORT``, ``tcp:HOST:PORT``,
 ``serial:/dev/ttyAMA0:921600``, ``/dev/serial0,921600``), sends the companion's own
 HEARTBEAT at ``heartbeat_rate_hz`` (type ONBOARD_CONTROLLER 18, autopilot INVALID 8,
-component 191: reference section 6), optionally signs what it sends with a key read from
-a file (reference section 7), and writes every message both ways to a ``.tlog``
+component 191: docs/arducopter.md#the-companions-identity), optionally signs what it sends with a key read from
+a file (docs/arducopter.md#signing), and writes every message both ways to a ``.tlog``
 (8-byte big-endian microsecond timestamp + raw packet, the format pymavlink's tools and
 MAVExplorer read).
 

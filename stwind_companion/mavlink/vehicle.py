@@ -34,7 +34,7 @@ GUID_OPTIONS_THRUST_AS_THRUST = 8
 MAV_AUTOPILOT_ARDUPILOTMEGA = 3
 MAV_SEVERITY = {"EMERGENCY": 0, "ALERT": 1, "CRITICAL": 2, "ERROR": 3, "WARNING": 4, "NOTICE": 5, "INFO": 6, "DEBUG": 7}
 
-# message id, REQUEST_DATA_STREAM group (reference 5), required to fly
+# message id, REQUEST_DATA_STREAM group (docs/arducopter.md#telemetry-and-streams), required to fly
 STREAMS = {
     "attitude_hz": ("ATTITUDE", 30, 10, True),
     "local_position_ned_hz": ("LOCAL_POSITION_NED", 32, 6, True),

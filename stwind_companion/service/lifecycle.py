@@ -46,7 +46,7 @@ from stwind_companion.service.notify import Notifier
 log = logging.getLogger(__name__)
 
 SERVICE_MODES = {name: CopterMode[name] for name in ("LAND", "BRAKE", "LOITER")}
-"""ArduCopter custom modes a stop or a restart may request (reference section 3)."""
+"""ArduCopter custom modes a stop or a restart may request (docs/arducopter.md#modes-and-mode-changes)."""
 
 MAV_STATE_ACTIVE = 4
 """HEARTBEAT.system_status: ACTIVE (4, flying), CRITICAL (5), EMERGENCY (6) are in the air."""
