@@ -61,7 +61,8 @@ from sitl.config import load_sitl_config
 from sitl.plant import SimulatedQuadrotor
 from sitl.server.handler import PARAM_INDEX_AFTER_SET, MessageHandler
 from sitl.server.links import FaultSettings, Link
-from sitl.server.telemetry import MAX_STREAM_RATE_HZ, STREAM_GROUPS, STREAM_RATE_GROUP, Home, StreamSchedule, Telemetry
+from sitl.server.streams import MAX_STREAM_RATE_HZ, STREAM_GROUPS, STREAM_RATE_GROUP, StreamSchedule
+from sitl.server.telemetry import Home, Telemetry
 from stwind_companion.typedconfig import ConfigError, replace_in
 
 logger = logging.getLogger(__name__)
