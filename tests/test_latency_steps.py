@@ -20,7 +20,7 @@ from mavlink_relay import MavlinkRelay
 from pacing import paced
 from pymavlink import mavutil
 from real_sitl_harness import COMPANION_3KG, ground_station, start_companion, write_config
-from test_real_sitl_faults import ALARM_3KG, WIND_M_S, Watch, window, xy_error
+from real_sitl_watch import ALARM_3KG, WIND_M_S, Watch, window, xy_error
 
 from stwind_companion.config import load_config
 

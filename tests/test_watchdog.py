@@ -21,7 +21,7 @@ from mavlink_relay import MavlinkRelay
 from pacing import paced
 from pymavlink import mavutil
 from real_sitl_harness import COMPANION_3KG, ground_station, start_companion, write_config
-from test_real_sitl_faults import (
+from real_sitl_watch import (
     ALARM_3KG,
     EARTH_RADIUS_M,
     MODE_GUIDED,
@@ -31,10 +31,12 @@ from test_real_sitl_faults import (
     assert_setpoints_within_limits,
 )
 
+from stwind_companion.mavlink.modes import CopterMode
+
 mavlink = mavutil.mavlink
 SPEEDUP = paced(4.0)
 """As the latency tests: a stall of a busy host must not look like the cut."""
-MODE_BRAKE = 17
+MODE_BRAKE = CopterMode.BRAKE
 CUT_S = 5.0
 WATCHDOG_TMO_S = 0.3
 """STW_WD_TMO's default in the script."""
