@@ -11,19 +11,16 @@ from __future__ import annotations
 
 import math
 import os
-from typing import NamedTuple
 
 import numpy as np
 import pytest
+from app_flight import Run, e2e_config
 from pacing import paced
 from sitl_client import FAST_BOOT_EARLY_GPS
 
-from sitl.autopilot.params import PAPER_VEHICLE_AUTOPILOT
-from sitl.config import load_sitl_config
 from sitl.plant.wind import RampForce
 from sitl.server import FakeAutopilot
-from stwind_companion.app.demo import EXPECTED_STATES, MissionWind, run_demo, start_on_tracking
-from stwind_companion.app.runner import Flight
+from stwind_companion.app.demo import EXPECTED_STATES, MissionWind, run_demo
 from stwind_companion.config import load_config
 from stwind_companion.frames import euler_from_quaternion, quaternion_norm
 from stwind_companion.mavlink import EngageRefused, LinkError
@@ -34,109 +31,6 @@ PAPER_CIRCLE_WIND = RampForce((0.0, 5.0, 0.0), 5.0, 2.0)  # paper-circle: 5 N al
 # ArduCopter's own position controller on the paper circle, at the tilt 5 N needs (26 deg):
 # its steady RMSE (baseline figures of docs/arducopter.md#attitude-and-position-controllers)
 ARDUCOPTER_STEADY_RMSE_M = 0.138
-
-
-def _merge(a: dict, b: dict) -> dict:
-    out = dict(a)
-    for k, v in b.items():
-        out[k] = _merge(out[k], v) if isinstance(v, dict) and isinstance(out.get(k), dict) else v
-    return out
-
-
-class Setup(NamedTuple):
-    """The companion's config and the simulator's (the fake autopilot and its plant)."""
-
-    companion: object
-    plant: object
-
-
-def test_config(**overrides) -> Setup:
-    # At speed-up 5 a stall of a busy test machine counts five times in the loop latency
-    # (vehicle time); the latency guard has its own tests with its own limit.
-    base = {
-        "autopilot": {"boot": FAST_BOOT_EARLY_GPS, "guid_options": 8, **PAPER_VEHICLE_AUTOPILOT},
-        "mavlink": {"streams": {"sim_truth_hz": 10.0}},
-        "supervisor": {"engage": "on_guided"},
-        "link": {"latency_max_s": 0.3},
-    }
-    merged = _merge(base, overrides)
-    plant = {"autopilot": merged.pop("autopilot")}
-    return Setup(load_config(overrides=merged), load_sitl_config(overrides=plant))
-
-
-test_config.__test__ = False  # a helper, not a test
-
-
-class Run:
-    """One companion flight against the fake autopilot; results for the assertions."""
-
-    def __init__(
-        self,
-        tmp_path,
-        setup: Setup,
-        *,
-        mission="circle",
-        profile=None,
-        airborne=True,
-        noise=False,
-        seed=None,
-        speedup=None,
-        links=1,
-        on_tracking=None,
-        on_cycle=None,
-        connect_only=False,
-    ):
-        self.config = config = setup.companion
-        self.wind = MissionWind(profile) if profile is not None else None
-        kw = {"wind": self.wind} if self.wind is not None else {}
-        self.autopilot = FakeAutopilot(
-            setup.plant,
-            links=["udpin:127.0.0.1:0"] * links,
-            lockstep=speedup is None,
-            speedup=speedup,
-            airborne=airborne,
-            noise=noise,
-            seed=seed,
-            **kw,
-        )
-        self.autopilot.start()
-        self.flight = Flight(
-            config,
-            url=f"udpout:127.0.0.1:{self.autopilot.ports[0]}",
-            mission=mission,
-            log_dir=tmp_path,
-            time_scale=speedup or 1.0,
-        )
-        try:
-            self.flight.connect()
-            if connect_only:
-                return
-            sup = self.flight.supervisor
-            if self.wind is not None:
-                start_on_tracking(self.flight, self.wind)
-            self.states = []
-            sup.state_callbacks.append(lambda old, new, why: self.states.append((new.value, why)))
-            if on_tracking is not None:
-                sup.state_callbacks.append(lambda old, new, why: on_tracking(self) if new.value == "TRACKING" else None)
-            if on_cycle is not None:
-                sup.cycle_callbacks.append(lambda: on_cycle(self))
-            self.outcome = self.flight.run()
-        finally:
-            self.summary = self.flight.close()
-            self.autopilot.stop()
-        assert self.autopilot.error is None
-
-    @property
-    def metrics(self) -> dict:
-        return self.summary["metrics"]
-
-    def tlog(self) -> list:
-        """(direction, message) in the order the companion logged them: 'in' or 'out'."""
-        conn = mavutil.mavlink_connection(str(self.flight.flight_log.tlog_path))
-        out = []
-        while (m := conn.recv_match()) is not None:
-            out.append(("out" if m.get_srcComponent() == self.config.mavlink.source_component else "in", m))
-        return out
 
 
 def test_demo_end_to_end_with_each_transition(tmp_path):
@@ -174,7 +68,7 @@ def test_paper_circle_5n_over_mavlink(tmp_path):
     ArduCopter's figure; the force estimate within 5 % of the truth."""
     from stwind_companion.simulation import compute_metrics, get_scenario, run_scenario
 
-    cfg = test_config()
+    cfg = e2e_config()
     run = Run(tmp_path / "companion", cfg, mission="circle", profile=PAPER_CIRCLE_WIND)
     m = run.metrics
     # 5 N needs a 26 deg lean on the ground, more than the land detector allows: still armed
@@ -268,7 +162,7 @@ def fly_position_targets(cfg) -> dict:
 def test_wind_ramp_alarm_lands(tmp_path):
     """wind-ramp: 0 -> 8 N over 40 s; alarm within alarm.hold_s + 1 s of the true
     force crossing the level, LAND confirmed, touchdown, disarmed or reported armed."""
-    cfg = test_config(mission={"hover": {"duration_s": 60.0}})  # the scenario: until landed or 60 s
+    cfg = e2e_config(mission={"hover": {"duration_s": 60.0}})  # the scenario: until landed or 60 s
     run = Run(tmp_path, cfg, mission="hover", profile=RampForce((0.0, 8.0, 0.0), 0.0, 40.0))
     o = run.outcome
     level = run.summary["alarm_levels_n"]["alarm"]
@@ -287,7 +181,7 @@ def test_wind_ramp_alarm_lands(tmp_path):
 
 def test_calm_with_noise_two_minutes_no_false_alarm(tmp_path):
     # two minutes over MAVLink, lock-step (the in-process calm scenario flies the whole ten)
-    cfg = test_config(mission={"hover": {"duration_s": 120.0}})
+    cfg = e2e_config(mission={"hover": {"duration_s": 120.0}})
     run = Run(tmp_path, cfg, mission="hover", noise=True, seed=7)
     m = run.metrics
     print(
@@ -301,7 +195,7 @@ def test_calm_with_noise_two_minutes_no_false_alarm(tmp_path):
 
 
 def test_pilot_loiter_stops_setpoints_and_mode_is_never_changed_back(tmp_path):
-    cfg = test_config()
+    cfg = e2e_config()
     gcs = {}
 
     def pilot(run):
@@ -345,7 +239,7 @@ def test_pilot_loiter_stops_setpoints_and_mode_is_never_changed_back(tmp_path):
 
 @pytest.mark.parametrize("cut_s,expect", [(1.0, "resume"), (5.0, "land")])
 def test_link_cut(tmp_path, cut_s, expect):
-    cfg = test_config(mission={"hover": {"duration_s": 15.0}})
+    cfg = e2e_config(mission={"hover": {"duration_s": 15.0}})
 
     def cut(run):
         run.autopilot.faults.cut_link(run.flight.supervisor.mission_start_s + 5.0, cut_s)
@@ -371,7 +265,7 @@ def test_link_cut(tmp_path, cut_s, expect):
 def test_guid_options_without_bit3_refuses_to_engage(tmp_path, capsys):
     from stwind_companion.cli import main
 
-    cfg = test_config(autopilot={"guid_options": 0})
+    cfg = e2e_config(autopilot={"guid_options": 0})
     with pytest.raises(
         EngageRefused, match=r"GUID_OPTIONS is 0: without bit 3 \(value 8\).*climb rate.*Fix: set GUID_OPTIONS to 8"
     ):
@@ -385,7 +279,7 @@ def test_guid_options_without_bit3_refuses_to_engage(tmp_path, capsys):
 
 
 def test_bad_telemetry_never_commands_outside_limits(tmp_path):
-    cfg = test_config(mission={"circle": {"duration_s": 20.0}})
+    cfg = e2e_config(mission={"circle": {"duration_s": 20.0}})
     nan_window = {}
 
     def inject(run):
@@ -447,7 +341,7 @@ def test_signed_link_flies_and_a_keyless_companion_is_told_why(tmp_path):
     key_file = tmp_path / "signing.key"
     key_file.write_text(key.hex())
     key_file.chmod(0o600)
-    cfg = test_config(
+    cfg = e2e_config(
         autopilot={"signing_key_hex": key.hex()},
         mission={"hover": {"duration_s": 5.0}},
         mavlink={"signing_key_file": str(key_file)},
@@ -456,7 +350,7 @@ def test_signed_link_flies_and_a_keyless_companion_is_told_why(tmp_path):
     assert run.outcome.ok and run.flight.vehicle.setpoints_sent > 200
     # MAVLink 2 incompat_flags bit 0 (MAVLINK_IFLAG_SIGNED), both directions
     assert all(m.get_msgbuf()[2] & 1 for _, m in run.tlog())
-    unsigned = test_config(autopilot={"signing_key_hex": key.hex()})
+    unsigned = e2e_config(autopilot={"signing_key_hex": key.hex()})
     with pytest.raises(LinkError, match="signs its MAVLink 2 messages.*set mavlink.signing_key_file"):
         Run(tmp_path / "unsigned", unsigned, connect_only=True)
 

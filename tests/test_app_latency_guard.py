@@ -7,7 +7,7 @@ from __future__ import annotations
 import re
 
 import pytest
-from test_app_e2e import Run, test_config
+from app_flight import Run, e2e_config
 
 pytestmark = pytest.mark.slow
 
@@ -26,7 +26,7 @@ def flown(run) -> list[tuple[str, str]]:
 
 def test_latency_is_measured_and_a_slow_link_in_flight_lands(tmp_path):
     # the 200 ms of the slow link against a limit well above what a busy machine adds at 5x
-    cfg = test_config(mission={"hover": {"duration_s": 30.0}}, link={"latency_max_s": 0.15})
+    cfg = e2e_config(mission={"hover": {"duration_s": 30.0}}, link={"latency_max_s": 0.15})
     marks = {}
 
     def slow_down(run):
@@ -54,7 +54,7 @@ def test_latency_is_measured_and_a_slow_link_in_flight_lands(tmp_path):
 
 
 def test_a_slow_link_is_refused_before_engaging(tmp_path):
-    cfg = test_config(
+    cfg = e2e_config(
         supervisor={"engage": "auto", "healthy_timeout_s": 30.0},
         autopilot={"faults": {"latency_s": 0.1}},
         link={"latency_max_s": 0.15},
@@ -74,7 +74,7 @@ def test_a_stalled_uplink_lands_within_two_seconds(tmp_path):
     silent for link.timeout_s (0.5 s) the companion lands: within the next periodic probe
     (1 s), that, and the quick probes' own spacing; its LAND gets through once the uplink
     is back."""
-    cfg = test_config(mission={"hover": {"duration_s": 30.0}}, link={"latency_max_s": 0.15})
+    cfg = e2e_config(mission={"hover": {"duration_s": 30.0}}, link={"latency_max_s": 0.15})
     marks = {}
 
     def stall(run):
