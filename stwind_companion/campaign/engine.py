@@ -31,9 +31,10 @@ log = logging.getLogger(__name__)
 TASKS_PER_WORKER = 8
 """Batches per worker: enough for the load to even out and the progress to move."""
 TARGET_TASK_SIM_S = 120.0
-"""Simulated seconds a batch aims at (~3 s of wall at the simulator's speed): Dask's
-few milliseconds per task are then ~0.1 % of it. Smaller campaigns get smaller batches
-(TASKS_PER_WORKER), never below one run."""
+"""Simulated seconds a batch aims at (~0.7 s of wall with the plant compiled, ~3 s in
+plain Python): Dask's few milliseconds per task are then under 1 % of it (``bench``
+measures 0.3-0.4 %). Smaller campaigns get smaller batches (TASKS_PER_WORKER), never
+below one run."""
 PROGRESS_PERIOD_S = 2.0
 
 
