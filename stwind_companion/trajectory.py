@@ -182,6 +182,8 @@ class Join:
     jerk_max_m_s3: float = 2.0
     rate_1_s: float = field(init=False)
     _coeffs: tuple = field(init=False, repr=False, compare=False)
+    _vel_coeffs: tuple = field(init=False, repr=False, compare=False)
+    _acc_coeffs: tuple = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         b = self.base.reference(self.t_start)
@@ -196,8 +198,13 @@ class Join:
             chosen = (rate, coeffs)
             if self._within_limits(rate, coeffs):
                 break
-        object.__setattr__(self, "rate_1_s", chosen[0])
-        object.__setattr__(self, "_coeffs", chosen[1])
+        rate, coeffs = chosen
+        vel_coeffs = tuple(_decay_derivative(c, rate) for c in coeffs)
+        object.__setattr__(self, "rate_1_s", rate)
+        object.__setattr__(self, "_coeffs", coeffs)
+        # the derivatives' coefficients, once: reference() runs every cycle of the join
+        object.__setattr__(self, "_vel_coeffs", vel_coeffs)
+        object.__setattr__(self, "_acc_coeffs", tuple(_decay_derivative(c, rate) for c in vel_coeffs))
 
     def _within_limits(self, rate: float, coeffs) -> bool:
         acc = [_decay_derivative(_decay_derivative(c, rate), rate) for c in coeffs]
@@ -221,11 +228,9 @@ class Join:
         decay = math.exp(-self.rate_1_s * tau)
         if decay < 1e-9:
             return ref
-        rate = self.rate_1_s
         pos = tuple(_poly(c, tau) * decay for c in self._coeffs)
-        vel_c = [_decay_derivative(c, rate) for c in self._coeffs]
-        vel = tuple(_poly(c, tau) * decay for c in vel_c)
-        acc = tuple(_poly(_decay_derivative(c, rate), tau) * decay for c in vel_c)
+        vel = tuple(_poly(c, tau) * decay for c in self._vel_coeffs)
+        acc = tuple(_poly(c, tau) * decay for c in self._acc_coeffs)
         return Reference(
             _add(ref.position_ned, pos), _add(ref.velocity_ned, vel), _add(ref.acceleration_ned, acc), ref.yaw
         )

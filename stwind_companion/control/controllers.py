@@ -30,7 +30,14 @@ from typing import Any
 
 from stwind_companion.control.laws import AdaptiveGains, Law, PidAxis, SlidingModeAxis
 from stwind_companion.control.observer import WindObserver, thrust_acceleration_xy
-from stwind_companion.control.types import MAX_GAP_S, MIN_THRUST_COSINE, AttitudeThrustCommand, Reference, VehicleState
+from stwind_companion.control.types import (
+    MAX_GAP_S,
+    MIN_THRUST_COSINE,
+    AttitudeThrustCommand,
+    Reference,
+    VehicleState,
+    all_finite,
+)
 from stwind_companion.frames import GRAVITY_M_S2
 from stwind_companion.registry import Registry
 
@@ -295,7 +302,7 @@ class OuterLoopController:
 
 
 def _reference_finite(ref: Reference) -> bool:
-    return all(math.isfinite(v) for v in (*ref.position_ned, *ref.velocity_ned, *ref.acceleration_ned, ref.yaw))
+    return all_finite((*ref.position_ned, *ref.velocity_ned, *ref.acceleration_ned, ref.yaw))
 
 
 @dataclass(frozen=True)

@@ -23,6 +23,14 @@ MIN_THRUST_COSINE = 0.5
 ZERO3: Vec3 = (0.0, 0.0, 0.0)
 
 
+def all_finite(values: tuple[float, ...]) -> bool:
+    """Whether every value is finite, from their sum: a NaN or an infinity makes it NaN or
+    infinite. (Finite values whose sum overflows, beyond 1e308, count as not finite: no
+    state or command of a vehicle is near that.) One C-level sum instead of a generator
+    per value: this runs on every sample and every command."""
+    return math.isfinite(sum(values))
+
+
 @dataclass(frozen=True, slots=True)
 class VehicleState:
     """What the state estimate says at ``time_s`` (from telemetry timestamps)."""
@@ -36,16 +44,9 @@ class VehicleState:
     body_rates: Vec3 = ZERO3
 
     def is_finite(self) -> bool:
-        values = (
-            self.time_s,
-            *self.position_ned,
-            *self.velocity_ned,
-            self.roll,
-            self.pitch,
-            self.yaw,
-            *self.body_rates,
+        return all_finite(
+            (self.time_s, *self.position_ned, *self.velocity_ned, self.roll, self.pitch, self.yaw, *self.body_rates)
         )
-        return all(math.isfinite(v) for v in values)
 
 
 @dataclass(frozen=True, slots=True)
