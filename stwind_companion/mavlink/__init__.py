@@ -10,9 +10,9 @@ Import this package before anything else imports ``pymavlink.mavutil``: it selec
 MAVLink 2 for the process.
 """
 
+from stwind_companion.copter_modes import GUIDED_MODES, CopterMode, mode_name
 from stwind_companion.mavlink.commands import CommandFailed, Transaction, TxStatus
 from stwind_companion.mavlink.link import LinkError, MavlinkLink, VehicleClock, load_signing_key, parse_url
-from stwind_companion.mavlink.modes import GUIDED_MODES, CopterMode, mode_name
 from stwind_companion.mavlink.setpoint import AttitudeSetpoint, SetpointEncoder, SetpointError
 from stwind_companion.mavlink.telemetry import (
     MODE_GUIDED,

@@ -26,8 +26,8 @@ import logging
 import math
 from typing import Self, TypeVar
 
+from stwind_companion.copter_modes import mode_name
 from stwind_companion.mavlink.link import LinkError
-from stwind_companion.mavlink.modes import mode_name
 
 log = logging.getLogger(__name__)
 

@@ -26,9 +26,9 @@ import math
 from dataclasses import dataclass
 
 from stwind_companion.control.types import VehicleState
+from stwind_companion.copter_modes import GUIDED_MODES, CopterMode, mode_name
 from stwind_companion.frames import ms_to_s
 from stwind_companion.mavlink.latency import LoopLatency
-from stwind_companion.mavlink.modes import GUIDED_MODES, CopterMode, mode_name
 
 log = logging.getLogger(__name__)
 

@@ -1,6 +1,6 @@
 """ArduCopter's flight-mode numbers (docs/arducopter.md#modes-and-mode-changes).
 
-The numbers come from the one table, ``stwind_companion/mavlink/modes.py``; only the
+The numbers come from the one table, ``stwind_companion/copter_modes.py``; only the
 modes the fake firmware flies are listed here; any other number is refused the way ArduCopter refuses a mode it was built
 without ("No such mode", COMMAND_ACK FAILED).
 """
@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import enum
 
-from stwind_companion.mavlink.modes import CopterMode
+from stwind_companion.copter_modes import CopterMode
 
 
 class Mode(enum.IntEnum):
