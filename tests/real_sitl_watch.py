@@ -13,7 +13,7 @@ from pymavlink import mavutil
 from real_sitl_harness import CompanionRun
 
 from stwind_companion.config import load_config
-from stwind_companion.mavlink.modes import CopterMode
+from stwind_companion.copter_modes import CopterMode
 
 mavlink = mavutil.mavlink
 MODE_GUIDED = CopterMode.GUIDED

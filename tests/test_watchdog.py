@@ -31,7 +31,7 @@ from real_sitl_watch import (
     assert_setpoints_within_limits,
 )
 
-from stwind_companion.mavlink.modes import CopterMode
+from stwind_companion.copter_modes import CopterMode
 
 mavlink = mavutil.mavlink
 SPEEDUP = paced(4.0)

@@ -26,8 +26,8 @@ from pathlib import Path
 
 import numpy as np
 
+from stwind_companion.copter_modes import CopterMode
 from stwind_companion.mavlink.link import mavutil
-from stwind_companion.mavlink.modes import CopterMode
 
 
 def _free_udp_port() -> int:

@@ -11,9 +11,9 @@ from stwind_companion.alarm import WindAlarm
 from stwind_companion.app.runner import DEFAULT_HOVER_THROTTLE
 from stwind_companion.app.supervisor import CAPACITY_MARGIN
 from stwind_companion.config import THRUST_TO_WEIGHT_RANGE
+from stwind_companion.copter_modes import mode_name
 from stwind_companion.frames import GRAVITY_M_S2
 from stwind_companion.mavlink import CommandFailed, EngageRefused
-from stwind_companion.mavlink.modes import mode_name
 from stwind_companion.mavlink.vehicle import land_capacity_n
 from stwind_companion.service.check_report import FAIL, INFO, PASS, CheckReport, split_fix
 

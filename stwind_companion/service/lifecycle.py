@@ -39,8 +39,8 @@ from dataclasses import dataclass
 
 from stwind_companion.app.runner import POLL_S
 from stwind_companion.app.supervisor import FlightState
+from stwind_companion.copter_modes import CopterMode
 from stwind_companion.mavlink import MODE_LAND, Transaction, TxStatus, mode_name
-from stwind_companion.mavlink.modes import CopterMode
 from stwind_companion.service.notify import Notifier
 
 log = logging.getLogger(__name__)
