@@ -308,7 +308,7 @@ service:                            # on the drone under systemd (systemd/stwind
   # stwind-companion check (preflight, never arms):
   check_heartbeat_timeout_s: 10.0   # s, wait for the autopilot's first HEARTBEAT
   check_rate_window_s: 3.0          # s of vehicle time (time_boot_ms) the message rates are measured over
-  check_min_rate_fraction: 0.8      # a stream passes at >= this fraction of its configured rate
+  check_min_rate_fraction: 0.8      # a stream passes at >= this fraction of its configured rate (less one message: the window's phase)
 
 replay:                             # stwind-companion replay LOG: wind forces from flight logs
   rate_hz: 50.0                     # Hz, fixed step the log is resampled onto (= controller.rate_hz: the observer's live step)

@@ -21,7 +21,7 @@ from sitl.config import load_sitl_config
 from sitl.server import FakeAutopilot, free_port
 from stwind_companion.cli import main
 from stwind_companion.config import load_config
-from stwind_companion.service import check_autopilot
+from stwind_companion.service import check_autopilot, check_link
 from stwind_companion.service.check import FAIL, INFO, PASS, CheckReport, run_check
 
 SPEEDUP = paced(10.0)
@@ -361,3 +361,11 @@ def test_profile_against_the_autopilots_hover_throttle(hover, status, text):
     assert item.status == status and text in item.detail, item
     if status == FAIL:
         assert "check vehicle.mass_kg (1.05 kg) is the take-off mass" in item.fix
+
+
+def test_a_rate_is_judged_with_one_message_of_phase():
+    """A window starts anywhere in a stream's period: 1 message of a 2 Hz stream in 1 s
+    (or 2 of 1 Hz in 3 s) is the full rate seen at an unlucky phase; 1 in 3 s is not."""
+    assert check_link.rate_ok(1, 1.0, 2.0, 0.8) and check_link.rate_ok(2, 3.0, 1.0, 0.8)
+    assert not check_link.rate_ok(1, 3.0, 2.0, 0.8)
+    assert check_link.rate_ok(39, 1.0, 50.0, 0.8) and not check_link.rate_ok(38, 1.0, 50.0, 0.8)

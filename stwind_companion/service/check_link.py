@@ -166,11 +166,19 @@ def rates(report: CheckReport, config, vehicle, t: Traffic, window_s: float) -> 
         text = f"{measured:.1f} Hz of {wanted:g} Hz (SET_MESSAGE_INTERVAL {setup.interval_result.get(name, '-')})"
         if not required:
             optional.append(f"{name} {measured:.1f}/{wanted:g} Hz")
-        elif measured >= config.service.check_min_rate_fraction * wanted:
+        elif rate_ok(count, elapsed, wanted, config.service.check_min_rate_fraction):
             report.add(f"rate {name}", PASS, text)
         else:
             report.add(f"rate {name}", FAIL, text, _rate_fix(name))
     report.add("other rates", INFO, f"over {elapsed:.1f} s: " + (", ".join(optional) or "none requested"))
+
+
+def rate_ok(count: float, window_s: float, wanted_hz: float, min_fraction: float) -> bool:
+    """Whether ``count`` messages in ``window_s`` (vehicle s) are at least ``min_fraction``
+    of ``wanted_hz``. The window starts at any phase of the stream, so a full-rate stream
+    may show one message fewer than rate x window (a 1 Hz stream: 2 in 3 s): that one
+    is allowed for, or slow streams would fail on short windows."""
+    return count + 1.0 >= min_fraction * wanted_hz * window_s
 
 
 def _rate_fix(name: str) -> str:
