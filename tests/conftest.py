@@ -25,6 +25,7 @@ import pytest
 REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
+from pacing import describe as describe_pace  # noqa: E402
 from pacing import paced  # noqa: E402
 
 from sitl.ardupilot import ArduCopterSitl, SitlUnavailable, find_arducopter, private_network_namespace  # noqa: E402
@@ -47,6 +48,10 @@ def pytest_configure(config):
     config.addinivalue_line(
         "markers", "mavproxy: drives MAVProxy, the ground station (skips where it is not installed)"
     )
+
+
+def pytest_terminal_summary(terminalreporter):
+    terminalreporter.write_line(describe_pace())
 
 
 def pytest_collection_modifyitems(config, items):

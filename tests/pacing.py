@@ -7,8 +7,10 @@ wall time: at 5x its 50 Hz loop is 250 cycles per wall second, with SITL and the
 ground station on the same cores. Where other processes hold every core the companion
 falls behind in vehicle time: a real effect, but of the test host, not of the flight
 under test. So every free-running start asks :func:`paced` for its speed-up: the nominal
-one on a host that gives a busy thread a whole core, proportionally less where it gives
-less. Every assertion is in vehicle time, so the figures do not depend on the pace.
+one on a host whose cores are free, proportionally less where they are not. Two busy
+processes on a 2-core host leave it half: the real tier, nominally 5x, flies at 2.5x,
+where every test was measured to pass under that load (at 5x some fell behind).
+Every assertion is in vehicle time, so the figures do not depend on the pace.
 
 The host is probed once per test session, before the first flight (``$STWIND_TEST_PACE``,
 a factor in (0, 1], overrides the probe: 1 never slows down).
@@ -17,34 +19,40 @@ a factor in (0, 1], overrides the probe: 1 never slows down).
 from __future__ import annotations
 
 import functools
-import logging
+import multiprocessing
 import os
 import statistics
 import time
 
-log = logging.getLogger(__name__)
-
-PROBE_S = 0.05
-"""One probe: a busy loop this long (wall s); the median of PROBES is taken."""
-PROBES = 5
-FULL_SHARE = 0.9
-"""A thread given at least this share of a core runs every test at its nominal speed-up."""
-SHARE_GAIN = 1.5
-"""Factor per share below FULL_SHARE. Two busy processes on a 2-core host leave a probe
-thread a third of a core; the real tier, nominally 5x, then flies at 2.5x, where every
-test was measured to pass (at 5x some fell behind)."""
+PROBE_S = 0.2
+"""The probe: one busy process per core for this long (wall s)."""
+FULL_SHARE = 0.85
+"""Where the probe's processes get at least this share of their cores, every test runs at
+its nominal speed-up."""
 MIN_FACTOR = 0.2
 
 
+def _busy(probe_s: float, results) -> None:
+    wall0, cpu0 = time.perf_counter(), time.process_time()
+    while time.perf_counter() - wall0 < probe_s:
+        pass
+    results.put((time.process_time() - cpu0) / (time.perf_counter() - wall0))
+
+
 def cpu_share() -> float:
-    """The share of one core a busy thread of this process gets now (0-1)."""
-    shares = []
-    for _ in range(PROBES):
-        wall0, cpu0 = time.perf_counter(), time.thread_time()
-        while time.perf_counter() - wall0 < PROBE_S:
-            pass
-        shares.append((time.thread_time() - cpu0) / (time.perf_counter() - wall0))
-    return statistics.median(shares)
+    """The share of the host's cores this session can have now (0-1): one busy process
+    per core, each measuring the CPU time it got. A single thread would not see two hogs
+    on two cores (it gets a whole core while they share the other); a flight needs the
+    companion, the autopilot and the test's ground station running at once."""
+    ctx = multiprocessing.get_context("fork")
+    results = ctx.Queue()
+    probes = [ctx.Process(target=_busy, args=(PROBE_S, results)) for _ in range(os.cpu_count() or 1)]
+    for p in probes:
+        p.start()
+    shares = [results.get(timeout=30.0) for _ in probes]
+    for p in probes:
+        p.join()
+    return statistics.mean(shares)
 
 
 @functools.cache
@@ -56,9 +64,18 @@ def pace_factor() -> float:
             raise ValueError(f"$STWIND_TEST_PACE must be in (0, 1], not {override}")
         return factor
     share = cpu_share()
-    factor = 1.0 if share >= FULL_SHARE else max(MIN_FACTOR, min(1.0, SHARE_GAIN * share))
-    log.warning("host gives a busy thread %.2f of a core: free-running speed-ups x%.2f", share, factor)
-    return factor
+    _probed_share.append(share)
+    return 1.0 if share >= FULL_SHARE else max(MIN_FACTOR, share)
+
+
+_probed_share: list[float] = []
+
+
+def describe() -> str:
+    """One line for the session's summary: the pace and why."""
+    factor = pace_factor()
+    why = f"the probe got {_probed_share[0]:.0%} of the cores" if _probed_share else "$STWIND_TEST_PACE"
+    return f"free-running autopilots at x{factor:.2f} of their nominal speed-up ({why})"
 
 
 def paced(nominal: float) -> float:
