@@ -26,9 +26,10 @@ import time
 
 PROBE_S = 0.2
 """The probe: one busy process per core for this long (wall s)."""
-FULL_SHARE = 0.85
+FULL_SHARE = 0.75
 """Where the probe's processes get at least this share of their cores, every test runs at
-its nominal speed-up."""
+its nominal speed-up: an idle host gives 0.95-1, two hogs on two cores 0.5 (a host a
+little busy is not slowed down, so the suite's time stays what CI budgets)."""
 MIN_FACTOR = 0.2
 
 
