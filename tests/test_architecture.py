@@ -60,3 +60,15 @@ def test_the_check_sees_a_forbidden_import(tmp_path):
     module = tmp_path / "m.py"
     module.write_text("def f():\n    from stwind_companion.app.supervisor import Supervisor\n")
     assert any(_breaks(n, RULES["sitl"]) for n in imported_modules(module))
+
+
+def test_tests_share_helper_modules_not_each_other():
+    """What several test files need lives in a helper module beside them (real_sitl_harness,
+    app_flight, ...): a test file imported by another would run its tests' module code twice."""
+    found = [
+        f"{path.name} imports {name}"
+        for path in sorted((REPO / "tests").glob("*.py"))
+        for name in sorted(imported_modules(path))
+        if name.split(".")[0].startswith("test_")
+    ]
+    assert not found, "\n".join(found)

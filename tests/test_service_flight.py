@@ -19,9 +19,9 @@ import time
 
 import pytest
 import yaml
+from notify_listener import NotifyListener
 from pacing import paced
 from sitl_client import FAST_BOOT
-from test_service_notify import NotifyListener
 
 from sitl.autopilot.params import PAPER_VEHICLE_AUTOPILOT
 from sitl.config import load_sitl_config
