@@ -15,7 +15,7 @@ import sys
 import numpy as np
 import pytest
 
-from sitl.plant import inner_loop, jit
+from sitl.plant import attitude_laws, inner_loop, jit
 from stwind_companion import frames
 from stwind_companion.control.smc import switch
 
@@ -63,11 +63,11 @@ def test_kernel_copies_of_the_helpers_numba_cannot_call_agree_with_them():
     for _ in range(200):
         q = rng.normal(size=4)
         q = tuple(float(c) for c in q / np.linalg.norm(q))
-        assert inner_loop.euler_from_quaternion(q) == frames.euler_from_quaternion(q)
+        assert attitude_laws.euler_from_quaternion(q) == frames.euler_from_quaternion(q)
     for x in (-2.0, -0.3, -0.0, 0.0, 1e-12, 0.4, 3.0):
         for eps in (0.0, 0.5):
-            assert inner_loop._switch(x, eps) == switch(x, eps)
-    assert math.isclose(inner_loop._wrap_pi(3.5 * math.pi), frames.wrap_pi(3.5 * math.pi))
+            assert attitude_laws.switch(x, eps) == switch(x, eps)
+    assert math.isclose(attitude_laws.wrap_pi(3.5 * math.pi), frames.wrap_pi(3.5 * math.pi))
 
 
 def test_this_process_runs_the_compiled_kernels():

@@ -8,7 +8,7 @@ import pytest
 
 from sitl.config import load_sitl_config
 from sitl.plant import SimulatedQuadrotor
-from sitl.plant.inner_loop import sqrt_controller
+from sitl.plant.attitude_laws import sqrt_controller
 
 ARDU = load_sitl_config()
 ARDU_X = load_sitl_config(overrides={"vehicle": {"frame": "x", "rotor_inertia_kg_m2": 6e-5}})

@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import math
 
-from sitl.plant.inner_loop import sqrt_controller
+from sitl.plant.attitude_laws import sqrt_controller
 from stwind_companion.control.types import Reference, Vec3
 
 JERK_XY_M_S3 = 5.0

@@ -29,7 +29,8 @@ import numpy as np
 
 from sitl.config import SitlConfig
 from sitl.plant import rigid_body as rb
-from sitl.plant.inner_loop import THROTTLE, InnerLoop, euler_from_quaternion, inner_loop_update
+from sitl.plant.attitude_laws import THROTTLE, euler_from_quaternion
+from sitl.plant.inner_loop import InnerLoop, inner_loop_update
 from sitl.plant.jit import COMPILED, floats, kernel, state_vector
 from sitl.plant.motors import KF, Mixer, Motors, ThrustCurve, mixer_wrench, motors_spin_down, motors_step
 from sitl.plant.rigid_body import RigidBody, rigid_body_step

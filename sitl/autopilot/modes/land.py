@@ -10,7 +10,7 @@ from __future__ import annotations
 from sitl.autopilot.modes.base import FlightMode, ModeOutput
 from sitl.autopilot.modes.numbers import Mode
 from sitl.autopilot.shaping import POS_P
-from sitl.plant.inner_loop import sqrt_controller
+from sitl.plant.attitude_laws import sqrt_controller
 from stwind_companion.control import VehicleState
 
 LAND_RELAX_TC_S = 0.16
