@@ -3,12 +3,12 @@
 Two attitude controllers with one signature, ``torque(state, params, q_body, gyro) ->
 (tau_x, tau_y, tau_z)`` (N m, FRD), chosen by ``sim.inner_loop``:
 
-- ``ardupilot`` (:func:`ardupilot_torque`): ArduCopter's AC_AttitudeControl
+- ``ardupilot`` (:func:`~sitl.plant.attitude_laws.ardupilot_torque`): ArduCopter's AC_AttitudeControl
   (docs/arducopter.md#attitude-and-position-controllers): input shaping of the target with ATC_INPUT_TC and the
   acceleration limits, angle P through ``sqrt_controller``, body-rate feed-forward, then
   AC_PID rate loops on the gyro whose outputs, normalised to [-1, 1], are scaled to the
   vehicle's full differential authority (:attr:`Mixer.max_torque_n_m`).
-- ``paper-sta`` (:func:`paper_sta_torque`): the paper's super-twisting
+- ``paper-sta`` (:func:`~sitl.plant.attitude_laws.paper_sta_torque`): the paper's super-twisting
   attitude laws (eqs. 30 and 37, gains Table II).
 
 :class:`InnerLoop` holds the target (as GUIDED's ``input_quaternion`` does), runs the
