@@ -7,7 +7,7 @@
 See :mod:`sitl.server.server` for how time, lock-step and speed-up work.
 """
 
-from sitl.server.links import FaultSettings, Link
-from sitl.server.server import FakeAutopilot, free_port, parse_signing_key
+from sitl.server.links import FaultSettings, Link, free_port, parse_signing_key
+from sitl.server.server import FakeAutopilot
 
 __all__ = ["FakeAutopilot", "FaultSettings", "Link", "free_port", "parse_signing_key"]

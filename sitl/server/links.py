@@ -32,12 +32,15 @@ import collections
 import logging
 import os
 import random
+import socket
 import time
 from dataclasses import dataclass, field
 
 os.environ.setdefault("MAVLINK20", "1")
 from pymavlink import mavutil  # noqa: E402
 from pymavlink.dialects.v20 import ardupilotmega as mavlink  # noqa: E402
+
+from stwind_companion.typedconfig import ConfigError  # noqa: E402
 
 logger = logging.getLogger(__name__)
 
@@ -280,3 +283,27 @@ class Link:
             self.conn.close()
         except OSError:
             pass
+
+
+def free_port(kind: str = "udp", host: str = "127.0.0.1") -> int:
+    """A port the OS says is free now (for a subprocess's --connect URL)."""
+    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM if kind == "udp" else socket.SOCK_STREAM)
+    try:
+        sock.bind((host, 0))
+        return sock.getsockname()[1]
+    finally:
+        sock.close()
+
+
+def parse_signing_key(text: str) -> bytes | None:
+    """A 64-hex-digit key -> 32 bytes; "" -> None (signing off)."""
+    text = text.strip()
+    if not text:
+        return None
+    try:
+        key = bytes.fromhex(text)
+    except ValueError:
+        key = b""
+    if len(key) != 32:
+        raise ConfigError("autopilot.signing_key_hex: need 64 hex digits (a 32-byte MAVLink 2 key)")
+    return key

@@ -47,7 +47,6 @@ import math
 import queue
 import random
 import select
-import socket
 import threading
 import time
 from collections.abc import Callable, Iterable
@@ -60,7 +59,7 @@ from sitl.autopilot.sim_wind import ParameterWind
 from sitl.config import load_sitl_config
 from sitl.plant import SimulatedQuadrotor
 from sitl.server.handler import PARAM_INDEX_AFTER_SET, MessageHandler
-from sitl.server.links import FaultSettings, Link
+from sitl.server.links import FaultSettings, Link, parse_signing_key
 from sitl.server.streams import MAX_STREAM_RATE_HZ, STREAM_GROUPS, STREAM_RATE_GROUP, StreamSchedule
 from sitl.server.telemetry import Home, Telemetry
 from stwind_companion.typedconfig import ConfigError, replace_in
@@ -72,30 +71,6 @@ LOCKSTEP_START_GRACE_S = 2.0
 MAX_LAG_S = 0.5
 """In speed-up mode, a backlog larger than this (sim s) is dropped rather than caught up."""
 IDLE_S = 0.002
-
-
-def free_port(kind: str = "udp", host: str = "127.0.0.1") -> int:
-    """A port the OS says is free now (for a subprocess's --connect URL)."""
-    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM if kind == "udp" else socket.SOCK_STREAM)
-    try:
-        sock.bind((host, 0))
-        return sock.getsockname()[1]
-    finally:
-        sock.close()
-
-
-def parse_signing_key(text: str) -> bytes | None:
-    """A 64-hex-digit key -> 32 bytes; "" -> None (signing off)."""
-    text = text.strip()
-    if not text:
-        return None
-    try:
-        key = bytes.fromhex(text)
-    except ValueError:
-        key = b""
-    if len(key) != 32:
-        raise ConfigError("autopilot.signing_key_hex: need 64 hex digits (a 32-byte MAVLink 2 key)")
-    return key
 
 
 class FakeAutopilot:
