@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import struct
 import sys
+import time
 
 import pytest
 from pacing import paced
@@ -246,6 +247,11 @@ def test_real_firmware_answers_the_same_mavftp_script(real_sitl):
 
 MAVPROXY_SPEEDUP = paced(5.0)
 """Vehicle seconds per wall second for both vehicles (MAVProxy's own timers are wall time)."""
+MAVPROXY_WALL_FLOOR_S = 20.0
+"""No wait for MAVProxy's output gives up before this much wall time: MAVProxy runs on the
+wall clock (it asks for its streams again only every 15 s of wall time, mavproxy.py
+``set_stream_rates``), and on a loaded host a few vehicle seconds at a speed-up are too
+little wall time for it. A bound on the failure, never a pace: the figures are vehicle time."""
 PARAMS_WITHIN_S = 10.0
 """``param show`` answers this soon (vehicle time) after MAVProxy sees the vehicle. Without
 a MAVFTP answer MAVProxy falls back to PARAM_REQUEST_LIST only after its FTP timeout: 60 s
@@ -312,10 +318,12 @@ class MavProxySession:
         self.cwd = cwd
 
     def expect(self, patterns, timeout_s: float = 30.0):
-        """(index of the pattern seen, match, vehicle time); fails after ``timeout_s`` vehicle time."""
+        """(index of the pattern seen, match, vehicle time); fails after ``timeout_s`` vehicle
+        time, and never before MAVPROXY_WALL_FLOOR_S of wall time."""
         patterns = [patterns] if isinstance(patterns, str) else list(patterns)
         start = self.observer.now_s
-        while self.observer.now_s - start < timeout_s:
+        wall_end = time.monotonic() + MAVPROXY_WALL_FLOOR_S
+        while self.observer.now_s - start < timeout_s or time.monotonic() < wall_end:
             try:
                 index = self.proc.expect(patterns, timeout=0.05)
             except self.pexpect.TIMEOUT:
