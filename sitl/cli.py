@@ -20,6 +20,7 @@ import logging
 import signal
 import sys
 import threading
+import time
 
 from sitl.config import load_sitl_config
 from stwind_companion.typedconfig import ConfigError
@@ -143,9 +144,11 @@ def run(args: argparse.Namespace, stop: threading.Event) -> int:
     for link in fa.links:
         print(f"stwind-sitl: ready {link.url} port {link.port}", flush=True)
     try:
-        while not stop.wait(0.2):
-            if not fa.running:
-                break
+        # sleep and look, never stop.wait(): SIGINT's handler sets ``stop``, and an
+        # Event.set() in a handler that interrupts this thread's own wait() on the same
+        # Event deadlocks on its lock (the process then ignored SIGINT, seen once in a test)
+        while not stop.is_set() and fa.running:
+            time.sleep(0.2)
     finally:
         fa.stop()
     if fa.error is not None:
