@@ -30,15 +30,15 @@ KEPT = ("ATTITUDE", "ATTITUDE_TARGET", "HEARTBEAT", "GLOBAL_POSITION_INT")
 """What :class:`Watch` keeps of the autopilot's messages (the rest it only listens to)."""
 
 
-def _speedup() -> float:
+def real_speedup() -> float:
     from conftest import REAL_SITL_SPEEDUP
 
     return REAL_SITL_SPEEDUP
 
 
-def _wall(vehicle_s: float) -> float:
+def wall_bound_s(vehicle_s: float) -> float:
     """A generous wall-clock bound for ``vehicle_s`` of flight (never a pacing)."""
-    return vehicle_s / _speedup() * 3.0 + 30.0
+    return vehicle_s / real_speedup() * 3.0 + 30.0
 
 
 # --- the test's ground station -----------------------------------------------------------
@@ -72,7 +72,7 @@ class Watch:
     def until(self, condition, vehicle_s: float = 200.0, *, after_exit: bool = False):
         """Listen until ``condition(t, msg)``; the message, or None if the companion exited
         first (unless ``after_exit``: the autopilot flies on without it)."""
-        deadline = time.monotonic() + _wall(vehicle_s)
+        deadline = time.monotonic() + wall_bound_s(vehicle_s)
         while time.monotonic() < deadline:
             msg = self.gcs.recv(timeout_s=0.5)
             if msg is None:

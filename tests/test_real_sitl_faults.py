@@ -30,13 +30,13 @@ from real_sitl_watch import (
     MODE_LAND,
     WIND_M_S,
     Watch,
-    _speedup,
-    _wall,
     assert_setpoints_within_limits,
     q_tilt_deg,
+    real_speedup,
     set_param_confirmed,
     state_changes,
     tilt_deg,
+    wall_bound_s,
     window,
     wrap_deg,
     xy_error,
@@ -73,11 +73,13 @@ def link_loss_flight(request, arducopter_binary, real_sitl_netns, tmp_path_facto
     work = tmp_path_factory.mktemp("link-loss")
     params = {**SITL_PARAMS, "SIM_WIND_SPD": WIND_M_S, "GUID_TIMEOUT": request.param}
     with (
-        ArduCopterSitl(arducopter_binary, work / "sitl", params, speedup=_speedup()) as sitl,
+        ArduCopterSitl(arducopter_binary, work / "sitl", params, speedup=real_speedup()) as sitl,
         MavlinkRelay(("127.0.0.1", sitl.port(0))) as relay,
     ):
         config = write_config(work, COMPANION_3KG, ALARM_3KG)
-        run = start_companion(work, relay.url, config, "--engage", "auto", "--mission", "circle", speedup=_speedup())
+        run = start_companion(
+            work, relay.url, config, "--engage", "auto", "--mission", "circle", speedup=real_speedup()
+        )
         try:
             assert relay.connected.wait(30.0), run.output[-2000:]
             watch = Watch(ground_station(sitl, serial=1), run)
@@ -88,7 +90,7 @@ def link_loss_flight(request, arducopter_binary, real_sitl_netns, tmp_path_facto
             short = relay.pause(1.0, start_s=t_tracking + 8.0)
             long = relay.pause(5.0, start_s=t_tracking + 20.0)
             watch.until(lambda t, m: long.done.is_set() and t >= long.ended_s + 3.0)
-            run.wait(timeout_s=_wall(60.0))
+            run.wait(timeout_s=wall_bound_s(60.0))
         finally:
             run.kill()
     assert relay.error is None, relay.error
@@ -194,7 +196,9 @@ def test_sigterm_mid_flight_lands_and_exits_0(real_sitl, tmp_path):
     within 2 s, ``run`` exits 0 saying so, and the vehicle goes on down."""
     sitl = real_sitl({**SITL_PARAMS, "SIM_WIND_SPD": WIND_M_S})
     config = write_config(tmp_path, COMPANION_3KG, ALARM_3KG)
-    run = start_companion(tmp_path, sitl.url(0), config, "--engage", "auto", "--mission", "circle", speedup=_speedup())
+    run = start_companion(
+        tmp_path, sitl.url(0), config, "--engage", "auto", "--mission", "circle", speedup=real_speedup()
+    )
     try:
         watch = Watch(ground_station(sitl, serial=1), run)
         watch.stream(mavlink.MAVLINK_MSG_ID_GLOBAL_POSITION_INT, 10.0)
@@ -280,7 +284,7 @@ def test_signed_setpoints_fly_and_unsigned_ones_are_ignored(real_sitl, tmp_path)
     )
     with MavlinkRelay(("127.0.0.1", sitl.port(1))) as relay:
         run = start_companion(
-            tmp_path, relay.url, config, "--engage", "auto", "--mission", "circle", speedup=_speedup()
+            tmp_path, relay.url, config, "--engage", "auto", "--mission", "circle", speedup=real_speedup()
         )
         try:
             watch = Watch(serial0, run)
@@ -305,7 +309,7 @@ def test_signed_setpoints_fly_and_unsigned_ones_are_ignored(real_sitl, tmp_path)
                 return t >= t_tracking + 13.0
 
             watch.until(rogue)
-            assert run.wait(timeout_s=_wall(60.0)) == 0, run.output[-2000:]
+            assert run.wait(timeout_s=wall_bound_s(60.0)) == 0, run.output[-2000:]
         finally:
             run.kill()
     assert relay.error is None and relay.injected == sent["relay"] >= 90
@@ -356,7 +360,9 @@ def test_turbulence_and_gps_glitch_fly_through(real_sitl, tmp_path):
     ArduCopter's own 30 deg), and the circle within 10 cm again 5 s after."""
     sitl = real_sitl({**SITL_PARAMS, "SIM_WIND_SPD": WIND_M_S, "SIM_WIND_TURB": 2.0})
     config = write_config(tmp_path, COMPANION_3KG, ALARM_3KG)
-    run = start_companion(tmp_path, sitl.url(0), config, "--engage", "auto", "--mission", "circle", speedup=_speedup())
+    run = start_companion(
+        tmp_path, sitl.url(0), config, "--engage", "auto", "--mission", "circle", speedup=real_speedup()
+    )
     try:
         watch = Watch(ground_station(sitl, serial=1), run)
         watch.stream(mavlink.MAVLINK_MSG_ID_GLOBAL_POSITION_INT, 10.0)
@@ -370,7 +376,7 @@ def test_turbulence_and_gps_glitch_fly_through(real_sitl, tmp_path):
         set_param_confirmed(watch.gcs, "SIM_GPS1_GLTCH_X", 0.0)
         set_param_confirmed(watch.gcs, "SIM_GPS1_GLTCH_Y", 0.0)
         t_off = watch.t
-        assert run.wait(timeout_s=_wall(60.0)) == 0, run.output[-2000:]
+        assert run.wait(timeout_s=wall_bound_s(60.0)) == 0, run.output[-2000:]
     finally:
         run.kill()
     sitl.stop()  # closes the DataFlash log

@@ -33,6 +33,7 @@ from real_sitl_harness import (
     tracking_figures,
     write_config,
 )
+from real_sitl_watch import real_speedup
 
 from stwind_companion.config import load_config
 
@@ -70,26 +71,20 @@ def circle_flights(arducopter_binary, real_sitl_netns, tmp_path_factory):
         if key not in flights:
             work = tmp_path_factory.mktemp(f"circle-{wind:g}")
             params = {**SITL_PARAMS, "SIM_WIND_SPD": wind, "ANGLE_MAX": CIRCLE_ANGLE_MAX_CDEG}
-            sitl = ArduCopterSitl(arducopter_binary, work / "sitl", params, speedup=_speedup())
+            sitl = ArduCopterSitl(arducopter_binary, work / "sitl", params, speedup=real_speedup())
             with sitl:
                 config = write_config(work, COMPANION_3KG, gains or {})
                 run = start_companion(
-                    work, sitl.url(0), config, "--engage", "auto", "--mission", "circle", speedup=_speedup()
+                    work, sitl.url(0), config, "--engage", "auto", "--mission", "circle", speedup=real_speedup()
                 )
                 try:
-                    run.wait(timeout_s=400.0 / _speedup() + 60.0)
+                    run.wait(timeout_s=400.0 / real_speedup() + 60.0)
                 finally:
                     run.kill()
             flights[key] = (run, sitl)
         return flights[key]
 
     return fly
-
-
-def _speedup() -> float:
-    from conftest import REAL_SITL_SPEEDUP
-
-    return REAL_SITL_SPEEDUP
 
 
 @pytest.mark.parametrize("wind", CIRCLE_WINDS_M_S)
@@ -189,7 +184,7 @@ def test_check_against_the_real_firmware(real_sitl, tmp_path):
     sitl = real_sitl({**SITL_PARAMS, "GUID_OPTIONS": 0})
     gcs = ground_station(sitl, serial=0)  # starts SITL's clock
     assert (
-        gcs.recv("STATUSTEXT", timeout_s=120.0 / _speedup() + 30.0, condition=lambda m: EKF_READY_TEXT in m.text)
+        gcs.recv("STATUSTEXT", timeout_s=120.0 / real_speedup() + 30.0, condition=lambda m: EKF_READY_TEXT in m.text)
         is not None
     ), gcs.texts
     config = write_config(tmp_path, COMPANION_3KG, {"logging": {"log_dir": str(tmp_path / "logs")}})
@@ -207,7 +202,7 @@ def test_check_against_the_real_firmware(real_sitl, tmp_path):
                 "--config",
                 str(config),
                 "--time-scale",
-                f"{_speedup():g}",
+                f"{real_speedup():g}",
                 "--json",
             ],
             capture_output=True,
@@ -261,7 +256,9 @@ def _fly_with_ground_station(
     companion exits."""
     sitl = real_sitl(params)
     config = write_config(tmp_path, COMPANION_3KG, *config_layers)
-    run = start_companion(tmp_path, sitl.url(0), config, "--engage", "auto", "--mission", mission, speedup=_speedup())
+    run = start_companion(
+        tmp_path, sitl.url(0), config, "--engage", "auto", "--mission", mission, speedup=real_speedup()
+    )
     try:
         gcs = ground_station(sitl, serial=1)
         gcs.set_rate(mavutil.mavlink.MAVLINK_MSG_ID_GLOBAL_POSITION_INT, 10.0)
