@@ -228,9 +228,24 @@ class Join:
         decay = math.exp(-self.rate_1_s * tau)
         if decay < 1e-9:
             return ref
-        pos = tuple(_poly(c, tau) * decay for c in self._coeffs)
-        vel = tuple(_poly(c, tau) * decay for c in self._vel_coeffs)
-        acc = tuple(_poly(c, tau) * decay for c in self._acc_coeffs)
+        # written out: this runs every cycle of a join that can last most of a flight
+        (p0, p1, p2), (v0, v1, v2), (a0, a1, a2) = ref.position_ned, ref.velocity_ned, ref.acceleration_ned
+        (x, y, z), (vx, vy, vz), (ax, ay, az) = self._coeffs, self._vel_coeffs, self._acc_coeffs
         return Reference(
-            _add(ref.position_ned, pos), _add(ref.velocity_ned, vel), _add(ref.acceleration_ned, acc), ref.yaw
+            (
+                p0 + (x[0] + tau * (x[1] + tau * x[2])) * decay,
+                p1 + (y[0] + tau * (y[1] + tau * y[2])) * decay,
+                p2 + (z[0] + tau * (z[1] + tau * z[2])) * decay,
+            ),
+            (
+                v0 + (vx[0] + tau * (vx[1] + tau * vx[2])) * decay,
+                v1 + (vy[0] + tau * (vy[1] + tau * vy[2])) * decay,
+                v2 + (vz[0] + tau * (vz[1] + tau * vz[2])) * decay,
+            ),
+            (
+                a0 + (ax[0] + tau * (ax[1] + tau * ax[2])) * decay,
+                a1 + (ay[0] + tau * (ay[1] + tau * ay[2])) * decay,
+                a2 + (az[0] + tau * (az[1] + tau * az[2])) * decay,
+            ),
+            ref.yaw,
         )

@@ -65,9 +65,14 @@ def attitude_from_thrust_axis(u_x: float, u_y: float, yaw: float) -> tuple[float
     """(roll_r, pitch_r) whose thrust axis has horizontal part (u_x, u_y) at ``yaw``:
     phi_r = asin(S psi u_x - C psi u_y), theta_r = asin((C psi u_x + S psi u_y) / C phi_r)."""
     c, s = math.cos(yaw), math.sin(yaw)
-    roll = math.asin(max(-1.0, min(1.0, s * u_x - c * u_y)))
-    pitch = math.asin(max(-1.0, min(1.0, (c * u_x + s * u_y) / math.cos(roll))))
+    roll = math.asin(_unit_clamp(s * u_x - c * u_y))
+    pitch = math.asin(_unit_clamp((c * u_x + s * u_y) / math.cos(roll)))
     return roll, pitch
+
+
+def _unit_clamp(x: float) -> float:
+    """x clamped to [-1, 1] (asin's and acos's domain against rounding)."""
+    return -1.0 if x < -1.0 else (1.0 if x > 1.0 else x)
 
 
 def tilt_limited_attitude(
@@ -83,16 +88,17 @@ def limit_axis_step(
 ) -> tuple[float, float, bool]:
     """Turn the thrust axis from ``u_prev`` towards ``u`` (horizontal parts of unit
     vectors, upper hemisphere) by at most ``max_angle_rad``: (u_x, u_y, limited)."""
-    n0 = (u_prev[0], u_prev[1], math.sqrt(max(0.0, 1.0 - u_prev[0] ** 2 - u_prev[1] ** 2)))
-    n1 = (u[0], u[1], math.sqrt(max(0.0, 1.0 - u[0] ** 2 - u[1] ** 2)))
-    dot = max(-1.0, min(1.0, n0[0] * n1[0] + n0[1] * n1[1] + n0[2] * n1[2]))
-    angle = math.acos(dot)
+    x0, y0 = u_prev
+    x1, y1 = u
+    z0 = math.sqrt(max(0.0, 1.0 - x0**2 - y0**2))
+    z1 = math.sqrt(max(0.0, 1.0 - x1**2 - y1**2))
+    angle = math.acos(_unit_clamp(x0 * x1 + y0 * y1 + z0 * z1))
     if angle <= max_angle_rad:
-        return u[0], u[1], False
-    # slerp from n0 towards n1 by max_angle
+        return x1, y1, False
+    # slerp from u_prev's axis towards u's by max_angle
     s = math.sin(angle)
     w0, w1 = math.sin(angle - max_angle_rad) / s, math.sin(max_angle_rad) / s
-    return w0 * n0[0] + w1 * n1[0], w0 * n0[1] + w1 * n1[1], True
+    return w0 * x0 + w1 * x1, w0 * y0 + w1 * y1, True
 
 
 class OuterLoopController:

@@ -2,14 +2,18 @@
 
 Vectors are 3-tuples of floats in NED (m, m/s, m/s^2); angles in rad (ZYX Euler, FRD
 body). Tuples rather than numpy arrays: the core runs at 50-100 Hz on a Raspberry Pi,
-where numpy's per-call overhead on 3-vectors costs more than the arithmetic.
+where numpy's per-call overhead on 3-vectors costs more than the arithmetic. The state,
+reference and command are named tuples, immutable like frozen dataclasses: several are
+made every cycle, and a frozen dataclass costs three times as much to build (2.3 against
+0.8 us each on the development machine).
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from types import MappingProxyType
+from typing import NamedTuple
 
 Vec3 = tuple[float, float, float]
 
@@ -21,6 +25,7 @@ MIN_THRUST_COSINE = 0.5
 """Floor on cos(phi) cos(theta) wherever thrust and its vertical share are related
 (the 1/(cos cos) compensation, or thrust inferred from the vertical dynamics): 60 deg."""
 ZERO3: Vec3 = (0.0, 0.0, 0.0)
+NO_DIAGNOSTICS: Mapping[str, float] = MappingProxyType({})
 
 
 def all_finite(values: tuple[float, ...]) -> bool:
@@ -31,8 +36,7 @@ def all_finite(values: tuple[float, ...]) -> bool:
     return math.isfinite(sum(values))
 
 
-@dataclass(frozen=True, slots=True)
-class VehicleState:
+class VehicleState(NamedTuple):
     """What the state estimate says at ``time_s`` (from telemetry timestamps)."""
 
     time_s: float
@@ -49,8 +53,7 @@ class VehicleState:
         )
 
 
-@dataclass(frozen=True, slots=True)
-class Reference:
+class Reference(NamedTuple):
     """Trajectory reference: p_r, v_r, a_r (NED) and the yaw reference psi_r."""
 
     position_ned: Vec3
@@ -59,15 +62,14 @@ class Reference:
     yaw: float = 0.0
 
 
-@dataclass(frozen=True, slots=True)
-class AttitudeThrustCommand:
+class AttitudeThrustCommand(NamedTuple):
     """Outer-loop output: attitude target (rad, ZYX Euler NED/FRD) and collective thrust (N)."""
 
     roll: float
     pitch: float
     yaw: float
     thrust_n: float
-    diagnostics: Mapping[str, float] = field(default_factory=dict)
+    diagnostics: Mapping[str, float] = NO_DIAGNOSTICS
 
     @property
     def tilt(self) -> float:
