@@ -20,6 +20,7 @@ from sitl.plant.wind import (
     SinusoidForce,
     StepForce,
     SumForce,
+    fixed_for_the_flight,
     make_dryden,
 )
 
@@ -56,6 +57,34 @@ def test_sinusoid_and_sum():
     total = SumForce(ConstantForce((0.1, 0.2, 0.3)), StepForce((1.0, 0.0, 0.0), 1.0), sine)
     assert total.force_n(0.5) == pytest.approx((1.1, 2.2, 0.3))
     assert total.force_n(1.5) == pytest.approx((2.1, -1.8, 0.3))
+
+
+FIXED_PROFILES = [
+    ConstantForce(F),
+    StepForce(F, 3.0),
+    RampForce(F, 5.0, 2.0),
+    RampForce(F, 5.0, 0.0),
+    OneMinusCosineGust(F, 4.0, 1.5),
+    SinusoidForce(F, 0.7, 0.3, (0.1, 0.2, -0.3)),
+    SumForce(RampForce(F, 1.0, 3.0), OneMinusCosineGust((-2.0, 0.5, 0.0), 4.0, 1.5), StepForce(F, 6.0)),
+]
+
+
+@pytest.mark.parametrize("profile", FIXED_PROFILES, ids=lambda p: type(p).__name__)
+def test_forces_ahead_equal_the_profile_bit_for_bit(profile):
+    """The plant takes a fixed profile's forces a second ahead (forces_n): they must be
+    the very floats force_n gives at each physics step, edges included."""
+    dt = 1.0 / 400.0
+    times = (np.arange(4000) * dt).tolist() + [3.0, 5.0, 7.0, 4.0, 5.5, 6.0]
+    ahead = profile.forces_n(np.array(times))
+    assert ahead.shape == (len(times), 3)
+    assert [tuple(row) for row in ahead.tolist()] == [profile.force_n(t) for t in times]
+    assert fixed_for_the_flight(profile)
+
+
+def test_a_profile_set_live_is_never_taken_ahead():
+    assert not fixed_for_the_flight(AdjustableForce(F))
+    assert not fixed_for_the_flight(SumForce(ConstantForce(F), AdjustableForce(F)))
 
 
 def test_adjustable_force_ramps_from_the_force_acting_then():

@@ -74,7 +74,8 @@ from sitl.plant.attitude_laws import (
 )
 from sitl.plant.jit import floats, kernel, state_vector
 from sitl.plant.motors import Mixer, MixerLimits, ThrustCurve, mixer_motor_thrusts, thrust_actuator
-from stwind_companion import frames
+
+_NO_RATES = (0.0, 0.0, 0.0)
 
 
 @kernel
@@ -221,21 +222,23 @@ class InnerLoop:
     def set_target(self, quaternion, throttle: float, body_rates=None) -> None:
         """Validated target: finite, quaternion normalised, throttle clamped to [0, 1]."""
         q = tuple(map(float, quaternion))
-        rates = (0.0, 0.0, 0.0) if body_rates is None else tuple(map(float, body_rates))
+        rates = _NO_RATES if body_rates is None else tuple(map(float, body_rates))
         if len(q) != 4 or len(rates) != 3:
             raise ValueError("attitude target: need a 4-element quaternion and 3 body rates")
         throttle = float(throttle)
-        if not all(map(math.isfinite, (*q, *rates, throttle))):
+        # one sum for all eight (a NaN or infinity makes it non-finite): this runs every command
+        if not math.isfinite(sum(q) + sum(rates) + throttle):
             raise ValueError(f"attitude target must be finite, got q={q}, rates={rates}, throttle={throttle}")
-        norm = frames.quaternion_norm(q)
+        w, x, y, z = q
+        norm = math.sqrt(w * w + x * x + y * y + z * z)
         if norm < 1e-6:
             raise ValueError(f"attitude target quaternion has zero norm: {q}")
         # item by item: a numpy slice assignment of a tuple costs more than these eight
         s = self.state
-        s[DESIRED_Q] = q[0] / norm
-        s[DESIRED_Q + 1] = q[1] / norm
-        s[DESIRED_Q + 2] = q[2] / norm
-        s[DESIRED_Q + 3] = q[3] / norm
+        s[DESIRED_Q] = w / norm
+        s[DESIRED_Q + 1] = x / norm
+        s[DESIRED_Q + 2] = y / norm
+        s[DESIRED_Q + 3] = z / norm
         s[DESIRED_RATES], s[DESIRED_RATES + 1], s[DESIRED_RATES + 2] = rates
         s[THROTTLE] = min(max(throttle, 0.0), 1.0)
 

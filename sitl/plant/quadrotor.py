@@ -17,7 +17,10 @@ The step is one kernel (:func:`physics_steps`, compiled with numba when installe
 :mod:`sitl.plant.jit`) over the components' state vectors. :meth:`SimulatedQuadrotor.advance`
 runs all its steps in one call when the wind is a force profile of time alone
 (:class:`~sitl.plant.wind.ForceWind`: its forces are known in advance); an air-velocity
-wind depends on the vehicle's velocity, so it is stepped one physics step per call.
+wind depends on the vehicle's velocity, so it is stepped one physics step per call. A
+profile fixed for the whole flight is evaluated FORCE_CHUNK_STEPS steps ahead at a time
+(:func:`~sitl.plant.wind.fixed_for_the_flight`): one vectorised call per second of flight
+instead of one Python call per step, the largest cost around the compiled kernel.
 """
 
 from __future__ import annotations
@@ -35,7 +38,7 @@ from sitl.plant.jit import COMPILED, floats, kernel, state_vector
 from sitl.plant.motors import KF, Mixer, Motors, ThrustCurve, mixer_wrench, motors_spin_down, motors_step
 from sitl.plant.rigid_body import RigidBody, rigid_body_step
 from sitl.plant.sensors import EstimatedState, NoisyEstimator, exact_estimate
-from sitl.plant.wind import ConstantForce, ForceWind, WindModel
+from sitl.plant.wind import ConstantForce, ForceWind, WindModel, fixed_for_the_flight
 from stwind_companion import frames
 
 Vec3 = tuple[float, float, float]
@@ -48,6 +51,8 @@ WRENCH, COMMANDS, START_POSITION, START_VELOCITY = 0, 4, 8, 11
 STATE_SIZE = 14
 # Its parameters: dt, hover throttle, rotor inertia (kg m^2), the rotors' spins.
 DT, HOVER_THROTTLE, ROTOR_INERTIA, SPINS = 0, 1, 2, 3
+FORCE_CHUNK_STEPS = 400
+"""Physics steps of a fixed force profile evaluated at once (1 s at 400 Hz)."""
 SNAPSHOT = rb.ON_GROUND
 """Per step :func:`physics_steps` can record the body's first SNAPSHOT state entries:
 position, velocity, quaternion, rates."""
@@ -172,6 +177,8 @@ class SimulatedQuadrotor:
         self.armed = not on_ground
         # the kernel takes the wind's forces in advance only from a profile of time alone
         self._force_profile = self.wind.profile if isinstance(self.wind, ForceWind) else None
+        self._fixed_profile = self._force_profile is not None and fixed_for_the_flight(self._force_profile)
+        self._force_chunk: tuple[int, object] = (0, [])  # (its first step, 3 forces per step)
         self._no_trace = state_vector(())
         body, rotors, loop = self._body, self._motors, self._loop
         # what physics_steps takes first, the same vectors for the vehicle's life
@@ -256,12 +263,16 @@ class SimulatedQuadrotor:
         dt, first, wind = self.dt, self._steps, self.wind
         if steps == 1:
             forces = list(wind.update(first * dt, dt, self._body.position_ned, self._body.velocity_ned))
+        elif self._fixed_profile:
+            forces = self._forces_ahead(first, steps)
         else:
             force_n = self._force_profile.force_n
             forces = [c for k in range(steps) for c in force_n((first + k) * dt)]
+        if COMPILED and isinstance(forces, list):
+            forces = np.array(forces)
         estimator = self._estimator
         trace = state_vector([0.0] * (SNAPSHOT * steps)) if estimator is not None else self._no_trace
-        physics_steps(*self._components, self.armed, np.array(forces) if COMPILED else forces, trace)
+        physics_steps(*self._components, self.armed, forces, trace)
         if steps > 1:  # the wind's own record of the last step, as stepping it would leave it
             start = floats(self._state, START_POSITION, STATE_SIZE)
             wind.update((first + steps - 1) * dt, dt, start[0:3], start[3:6])
@@ -272,6 +283,18 @@ class SimulatedQuadrotor:
                 v = values[SNAPSHOT * k : SNAPSHOT * (k + 1)]
                 snapshot = (tuple(v[0:3]), tuple(v[3:6]), tuple(v[6:10]), tuple(v[10:13]))
                 estimator.record(first + k + 1, (first + k + 1) * dt, snapshot)
+
+    def _forces_ahead(self, first: int, steps: int):
+        """The fixed profile's forces of steps ``first`` .. ``first + steps - 1``, flat, from
+        the chunk evaluated ahead (a new chunk where it does not cover them)."""
+        start, chunk = self._force_chunk
+        if first < start or 3 * (first + steps - start) > len(chunk):
+            start = first
+            times = (first + np.arange(max(steps, FORCE_CHUNK_STEPS))) * self.dt
+            flat = self._force_profile.forces_n(times).ravel()
+            chunk = flat if COMPILED else flat.tolist()
+            self._force_chunk = (start, chunk)
+        return chunk[3 * (first - start) : 3 * (first - start + steps)]
 
     # --- observation ----------------------------------------------------------------
 

@@ -4,6 +4,10 @@ Force profiles (what the paper does): tiny objects with ``force_n(t) -> (fx, fy,
 in N, NED, the direction being where the force pushes. :class:`ConstantForce`,
 :class:`StepForce`, :class:`RampForce`, :class:`OneMinusCosineGust`,
 :class:`SinusoidForce`, :class:`AdjustableForce` (set live) and :class:`SumForce`.
+A profile fixed for the whole flight (every one but :class:`AdjustableForce`) also has
+``forces_n(times) -> array (n, 3)``: the same values as ``force_n`` at each time, bit for
+bit (the same operations in the same order; the trigonometry through :mod:`math`), so
+the plant can take a second of forces in one call instead of one call per physics step.
 
 Air velocity (realistic): a mean wind vector plus :class:`DrydenTurbulence`
 (MIL-F-8785C, low altitude), turned into a force on the air-relative velocity by
@@ -45,6 +49,20 @@ def _scaled(v: Vec3, k: float) -> Vec3:
     return (v[0] * k, v[1] * k, v[2] * k)
 
 
+def _rows(times: np.ndarray, where: np.ndarray, vector: Vec3, scale=None) -> np.ndarray:
+    """(len(times), 3): ``vector`` (times ``scale``, one factor per selected time) at the
+    times selected by ``where``, zero elsewhere."""
+    out = np.zeros((len(times), 3))
+    out[where] = vector if scale is None else np.outer(scale, vector)
+    return out
+
+
+def _math_map(function, values: np.ndarray) -> np.ndarray:
+    """``function`` (one of :mod:`math`'s) of each value: numpy's own sin and cos may round
+    differently, and the vectorised profiles must equal ``force_n`` exactly."""
+    return np.array([function(v) for v in values.tolist()], dtype=float)
+
+
 # --- force profiles ---------------------------------------------------------------------
 
 
@@ -63,6 +81,9 @@ class ConstantForce:
     def force_n(self, t: float) -> Vec3:
         return self.force
 
+    def forces_n(self, times: np.ndarray) -> np.ndarray:
+        return np.tile(self.force, (len(times), 1))
+
 
 class StepForce:
     """F(t) = 0 before ``start_s``, F from then on."""
@@ -75,6 +96,9 @@ class StepForce:
 
     def force_n(self, t: float) -> Vec3:
         return self.force if t >= self.start_s else ZERO
+
+    def forces_n(self, times: np.ndarray) -> np.ndarray:
+        return _rows(times, times >= self.start_s, self.force)
 
 
 class RampForce:
@@ -95,6 +119,14 @@ class RampForce:
         if t >= self.start_s + self.duration_s:
             return self.force
         return _scaled(self.force, (t - self.start_s) / self.duration_s)
+
+    def forces_n(self, times: np.ndarray) -> np.ndarray:
+        after = times >= self.start_s + self.duration_s
+        out = _rows(times, after, self.force)
+        rising = (times >= self.start_s) & ~after
+        if rising.any():
+            out[rising] = np.outer((times[rising] - self.start_s) / self.duration_s, self.force)
+        return out
 
 
 class OneMinusCosineGust:
@@ -120,6 +152,11 @@ class OneMinusCosineGust:
             return ZERO
         return _scaled(self.peak, 0.5 * (1.0 - math.cos(2.0 * math.pi * x)))
 
+    def forces_n(self, times: np.ndarray) -> np.ndarray:
+        x = (times - self.start_s) / self.duration_s
+        inside = (x > 0.0) & (x < 1.0)
+        return _rows(times, inside, self.peak, 0.5 * (1.0 - _math_map(math.cos, 2.0 * math.pi * x[inside])))
+
 
 class SinusoidForce:
     """F(t) = offset + amplitude sin(2 pi f t + phase), per NED axis."""
@@ -137,6 +174,10 @@ class SinusoidForce:
         a, o = self.amplitude, self.offset
         return (o[0] + a[0] * s, o[1] + a[1] * s, o[2] + a[2] * s)
 
+    def forces_n(self, times: np.ndarray) -> np.ndarray:
+        s = _math_map(math.sin, 2.0 * math.pi * self.frequency_hz * times + self.phase_rad)
+        return np.array(self.offset) + np.outer(s, self.amplitude)
+
 
 class SumForce:
     """The sum of several profiles."""
@@ -152,6 +193,19 @@ class SumForce:
             x, y, z = part.force_n(t)
             fx, fy, fz = fx + x, fy + y, fz + z
         return (fx, fy, fz)
+
+    def forces_n(self, times: np.ndarray) -> np.ndarray:
+        out = np.zeros((len(times), 3))
+        for part in self.parts:
+            out = out + part.forces_n(times)
+        return out
+
+
+def fixed_for_the_flight(profile: ForceProfile) -> bool:
+    """Whether ``profile`` can be evaluated ahead (``forces_n``): not set live, nor a sum with such a part."""
+    if isinstance(profile, SumForce):
+        return all(fixed_for_the_flight(part) for part in profile.parts)
+    return hasattr(profile, "forces_n")
 
 
 class AdjustableForce:
