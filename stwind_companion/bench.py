@@ -18,6 +18,7 @@ from __future__ import annotations
 import importlib.util
 import json
 import logging
+import math
 import sys
 import time
 from pathlib import Path
@@ -98,12 +99,20 @@ def bench_controllers(config, samples: int) -> dict:
     return out
 
 
-def bench_simulator(config, sim_seconds: float = 40.0) -> dict:
+def bench_simulator(config, sim_seconds: float = 40.0, repeats: int = 3) -> dict:
+    """The 40 s paper circle in 5 N, the fastest of ``repeats`` runs after a 1 s one that
+    pays the imports and the compiled kernels' loading (a campaign pays them once per worker)."""
     from stwind_companion.simulation import get_scenario, run_scenario
 
-    t0, c0 = time.perf_counter(), time.process_time()
-    run_scenario(config, get_scenario("paper-circle"), "sta-observer", wind_n=5.0, duration_s=sim_seconds)
-    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+    def fly(seconds: float) -> None:
+        run_scenario(config, get_scenario("paper-circle"), "sta-observer", wind_n=5.0, duration_s=seconds)
+
+    fly(1.0)
+    wall = cpu = math.inf
+    for _ in range(repeats):
+        t0, c0 = time.perf_counter(), time.process_time()
+        fly(sim_seconds)
+        wall, cpu = min(wall, time.perf_counter() - t0), min(cpu, time.process_time() - c0)
     # the CPU time too: on shared cores the wall time also counts other processes' turns
     return {
         "sim_seconds": sim_seconds,

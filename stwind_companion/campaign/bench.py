@@ -37,7 +37,9 @@ from stwind_companion.campaign.simrun import prepare_worker
 from stwind_companion.campaign.spec import load_campaign
 
 RUN_S = 40.0
-RUNS_PER_WORKER = 10
+RUNS_PER_WORKER = 25
+"""25 circles per worker (about 5 s): with 10 the start and the last batches' uneven end
+were 5-8 % of the campaign's wall time, which a real campaign of hundreds of runs does not pay."""
 
 _PLAIN_PYTHON_SINGLE_RUN = """
 import json

@@ -36,6 +36,10 @@ plain Python): Dask's few milliseconds per task are then under 1 % of it (``benc
 measures 0.3-0.4 %). Smaller campaigns get smaller batches (TASKS_PER_WORKER), never
 below one run."""
 PROGRESS_PERIOD_S = 2.0
+WORKER_CONFIG = {"distributed.worker.profile.enabled": False}
+"""Dask's profiler samples the running task's stack every 10 ms, each time taking the GIL
+from a simulation that never releases it: off, a campaign's runs go about 10 % faster
+(``bench``, CPU time per simulated second, on 2 cores)."""
 
 
 def batches(runs: list[dict], workers: int) -> list[list[dict]]:
@@ -58,7 +62,12 @@ def batches(runs: list[dict], workers: int) -> list[list[dict]]:
 
 @contextlib.contextmanager
 def dask_client(scheduler: str | None, workers: int | None):
-    """A Dask client: on ``scheduler`` if given, else on a LocalCluster of ``workers`` processes."""
+    """A Dask client: on ``scheduler`` if given, else on a LocalCluster of ``workers`` processes.
+
+    The local workers run without Dask's statistical profiler (WORKER_CONFIG); a cluster
+    given by address runs as its own configuration says (the docs: docs/architecture.md#campaigns).
+    """
+    import dask
     from dask.distributed import Client, LocalCluster
 
     if not log.isEnabledFor(logging.DEBUG):  # the in-process scheduler's own INFO lines drown the progress
@@ -69,6 +78,7 @@ def dask_client(scheduler: str | None, workers: int | None):
         return
     n = workers or os.cpu_count() or 1
     with (
+        dask.config.set(WORKER_CONFIG),  # the nannies hand the workers this configuration
         LocalCluster(
             n_workers=n,
             threads_per_worker=1,
