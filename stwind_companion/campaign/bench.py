@@ -79,7 +79,9 @@ def _task_seconds(stream: list[dict]) -> tuple[float, float]:
     return compute, gaps
 
 
-def bench_campaign(single_run: dict, workers: int | None = None) -> dict:
+def bench_campaign(
+    single_run: dict, workers: int | None = None, runs_per_worker: int = RUNS_PER_WORKER, run_s: float = RUN_S
+) -> dict:
     """The engine's figures against ``single_run`` (the reference, as
     :func:`~stwind_companion.bench.bench_simulator` gives it)."""
     workers = workers or os.cpu_count() or 1
@@ -87,7 +89,7 @@ def bench_campaign(single_run: dict, workers: int | None = None) -> dict:
         "name": "bench",
         "scenarios": ["paper-circle"],
         "controllers": ["sta-observer"],
-        "grid": {"duration_s": RUN_S, "wind_direction_deg": {"from": 0, "to": 300, "steps": RUNS_PER_WORKER * workers}},
+        "grid": {"duration_s": run_s, "wind_direction_deg": {"from": 0, "to": 300, "steps": runs_per_worker * workers}},
     }
     campaign = load_campaign("<bench>", data=data)
     with tempfile.TemporaryDirectory(prefix="stwind-bench-campaign-") as out, dask_client(None, workers) as client:
