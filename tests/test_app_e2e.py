@@ -18,7 +18,7 @@ from app_flight import Run, e2e_config
 from pacing import paced
 from sitl_client import FAST_BOOT_EARLY_GPS
 
-from sitl.plant.wind import RampForce
+from sitl.plant.force_profiles import RampForce
 from sitl.server import FakeAutopilot
 from stwind_companion.app.demo import EXPECTED_STATES, MissionWind, run_demo
 from stwind_companion.config import load_config

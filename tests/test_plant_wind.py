@@ -8,21 +8,17 @@ import numpy as np
 import pytest
 
 from sitl.config import load_sitl_config
-from sitl.plant.wind import (
+from sitl.plant.force_profiles import (
     AdjustableForce,
-    AirVelocityWind,
     ConstantForce,
-    DragModel,
-    DrydenTurbulence,
-    ForceWind,
     OneMinusCosineGust,
     RampForce,
     SinusoidForce,
     StepForce,
     SumForce,
     fixed_for_the_flight,
-    make_dryden,
 )
+from sitl.plant.wind import AirVelocityWind, DragModel, DrydenTurbulence, ForceWind, make_dryden
 
 CONFIG = load_sitl_config()
 F = (1.0, -4.0, 0.5)

@@ -19,7 +19,8 @@ os.environ.setdefault("MAVLINK20", "1")
 from pymavlink.dialects.v20 import ardupilotmega as mavlink  # noqa: E402
 from sitl_client import Client, fast_config  # noqa: E402
 
-from sitl.plant.wind import DragModel, ForceWind, RampForce  # noqa: E402
+from sitl.plant.force_profiles import RampForce  # noqa: E402
+from sitl.plant.wind import DragModel, ForceWind  # noqa: E402
 from sitl.server import FakeAutopilot  # noqa: E402
 from stwind_companion.config import load_config, replace_in  # noqa: E402
 from stwind_companion.replay import replay_log  # noqa: E402

@@ -4,7 +4,7 @@ ArduPilot's SITL exposes its wind as parameters (``libraries/SITL/SITL.cpp``) th
 at once when set over MAVLink. :class:`ParameterWind` is a plant wind model
 (``sitl.plant.wind`` protocol) that computes the wind vector the way SITL does and turns
 the air-relative velocity into a force with the plant's :class:`~sitl.plant.wind.DragModel`;
-the paper's wind as a force (:class:`~sitl.plant.wind.AdjustableForce`, parameters
+the paper's wind as a force (:class:`~sitl.plant.force_profiles.AdjustableForce`, parameters
 SIM_WIND_FORCE in N and SIM_WIND_FDIR, the direction the force pushes toward) adds to it.
 
 What SITL does with the parameters (``SITL_State::_update_wind`` style, per step):
@@ -29,7 +29,8 @@ import math
 
 import numpy as np
 
-from sitl.plant.wind import AdjustableForce, DragModel, ForceWind
+from sitl.plant.force_profiles import AdjustableForce
+from sitl.plant.wind import DragModel, ForceWind
 from stwind_companion import frames
 
 Vec3 = tuple[float, float, float]

@@ -19,7 +19,7 @@ runs all its steps in one call when the wind is a force profile of time alone
 (:class:`~sitl.plant.wind.ForceWind`: its forces are known in advance); an air-velocity
 wind depends on the vehicle's velocity, so it is stepped one physics step per call. A
 profile fixed for the whole flight is evaluated FORCE_CHUNK_STEPS steps ahead at a time
-(:func:`~sitl.plant.wind.fixed_for_the_flight`): one vectorised call per second of flight
+(:func:`~sitl.plant.force_profiles.fixed_for_the_flight`): one vectorised call per second of flight
 instead of one Python call per step, the largest cost around the compiled kernel.
 """
 
@@ -33,12 +33,13 @@ import numpy as np
 from sitl.config import SitlConfig
 from sitl.plant import rigid_body as rb
 from sitl.plant.attitude_laws import THROTTLE, euler_from_quaternion
+from sitl.plant.force_profiles import ConstantForce, fixed_for_the_flight
 from sitl.plant.inner_loop import InnerLoop, inner_loop_update
 from sitl.plant.jit import COMPILED, floats, kernel, state_vector
 from sitl.plant.motors import KF, Mixer, Motors, ThrustCurve, mixer_wrench, motors_spin_down, motors_step
 from sitl.plant.rigid_body import RigidBody, rigid_body_step
 from sitl.plant.sensors import EstimatedState, NoisyEstimator, exact_estimate
-from sitl.plant.wind import ConstantForce, ForceWind, WindModel, fixed_for_the_flight
+from sitl.plant.wind import ForceWind, WindModel
 from stwind_companion import frames
 
 Vec3 = tuple[float, float, float]

@@ -86,7 +86,7 @@ class MissionWind:
 def demo_wind_profile(scale: float = 1.0):
     """5 N along +y ramped in over 2 s at t = 5 s, then +3 N at 0.25 N/s from t = 40 s,
     all x ``scale``: the same fractions of LAND's capacity on another vehicle."""
-    from sitl.plant.wind import RampForce, SumForce
+    from sitl.plant.force_profiles import RampForce, SumForce
 
     extra = (RAMP_TO_N - PAPER_WIND_N) * scale
     return SumForce(

@@ -62,6 +62,7 @@ class RunLog:
 
 def build_wind(spec: WindSpec, plant_config, seed: int):
     """The plant's wind model for a scenario's :class:`WindSpec` (``plant_config``: the simulator's)."""
+    from sitl.plant import force_profiles as profiles
     from sitl.plant import wind
 
     if spec.direction_deg is None:
@@ -70,19 +71,19 @@ def build_wind(spec: WindSpec, plant_config, seed: int):
         dx, dy = math.cos(math.radians(spec.direction_deg)), math.sin(math.radians(spec.direction_deg))
     if spec.kind == "force_ramp":
         force = (spec.magnitude_n * dx, spec.magnitude_n * dy, 0.0)
-        profile = wind.RampForce(force, spec.start_s, spec.ramp_s)
+        profile = profiles.RampForce(force, spec.start_s, spec.ramp_s)
         if spec.gust_n:
             peak = (spec.gust_n * dx, spec.gust_n * dy, 0.0)
             if spec.gust_shape == "one-minus-cosine":
-                gust = wind.OneMinusCosineGust(peak, spec.gust_start_s, spec.gust_duration_s)
+                gust = profiles.OneMinusCosineGust(peak, spec.gust_start_s, spec.gust_duration_s)
             elif spec.gust_shape == "step":
                 end = spec.gust_start_s + spec.gust_duration_s
-                gust = wind.SumForce(
-                    wind.StepForce(peak, spec.gust_start_s), wind.StepForce((-peak[0], -peak[1], 0.0), end)
+                gust = profiles.SumForce(
+                    profiles.StepForce(peak, spec.gust_start_s), profiles.StepForce((-peak[0], -peak[1], 0.0), end)
                 )
             else:
                 raise ValueError(f"unknown gust shape {spec.gust_shape!r}")
-            profile = wind.SumForce(profile, gust)
+            profile = profiles.SumForce(profile, gust)
         return wind.ForceWind(profile)
     if spec.gust_n:
         raise ValueError("a gust is a force profile: it needs wind kind force_ramp")
