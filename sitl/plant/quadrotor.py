@@ -38,7 +38,7 @@ from sitl.plant.inner_loop import InnerLoop, inner_loop_update
 from sitl.plant.jit import COMPILED, floats, kernel, state_vector
 from sitl.plant.motors import KF, Mixer, Motors, ThrustCurve, mixer_wrench, motors_spin_down, motors_step
 from sitl.plant.rigid_body import RigidBody, rigid_body_step
-from sitl.plant.sensors import EstimatedState, NoisyEstimator, exact_estimate
+from sitl.plant.sensors import SNAPSHOT_SIZE, EstimatedState, NoisyEstimator, exact_estimate
 from sitl.plant.wind import ForceWind, WindModel
 from stwind_companion import frames
 
@@ -54,9 +54,9 @@ STATE_SIZE = 14
 DT, HOVER_THROTTLE, ROTOR_INERTIA, SPINS = 0, 1, 2, 3
 FORCE_CHUNK_STEPS = 400
 """Physics steps of a fixed force profile evaluated at once (1 s at 400 Hz)."""
-SNAPSHOT = rb.ON_GROUND
+SNAPSHOT = SNAPSHOT_SIZE
 """Per step :func:`physics_steps` can record the body's first SNAPSHOT state entries:
-position, velocity, quaternion, rates."""
+position, velocity, quaternion, rates (the estimator's snapshot)."""
 
 
 @kernel
@@ -181,6 +181,7 @@ class SimulatedQuadrotor:
         self._fixed_profile = self._force_profile is not None and fixed_for_the_flight(self._force_profile)
         self._force_chunk: tuple[int, object] = (0, [])  # (its first step, 3 forces per step)
         self._no_trace = state_vector(())
+        self._trace_buffer = self._no_trace
         body, rotors, loop = self._body, self._motors, self._loop
         # what physics_steps takes first, the same vectors for the vehicle's life
         self._components = (
@@ -272,18 +273,21 @@ class SimulatedQuadrotor:
         if COMPILED and isinstance(forces, list):
             forces = np.array(forces)
         estimator = self._estimator
-        trace = state_vector([0.0] * (SNAPSHOT * steps)) if estimator is not None else self._no_trace
+        trace = self._trace(steps) if estimator is not None else self._no_trace
         physics_steps(*self._components, self.armed, forces, trace)
         if steps > 1:  # the wind's own record of the last step, as stepping it would leave it
             start = floats(self._state, START_POSITION, STATE_SIZE)
             wind.update((first + steps - 1) * dt, dt, start[0:3], start[3:6])
         self._steps = first + steps
         if estimator is not None:
-            values = trace.tolist() if COMPILED else trace
-            for k in range(steps):
-                v = values[SNAPSHOT * k : SNAPSHOT * (k + 1)]
-                snapshot = (tuple(v[0:3]), tuple(v[3:6]), tuple(v[6:10]), tuple(v[10:13]))
-                estimator.record(first + k + 1, (first + k + 1) * dt, snapshot)
+            estimator.record_steps(first + 1, dt, trace.tolist() if COMPILED else trace)
+
+    def _trace(self, steps: int):
+        """A vector for ``steps`` snapshots, reused while the count stays the same (the
+        estimator copies what it needs out of it at once)."""
+        if len(self._trace_buffer) != SNAPSHOT * steps:
+            self._trace_buffer = state_vector([0.0] * (SNAPSHOT * steps))
+        return self._trace_buffer
 
     def _forces_ahead(self, first: int, steps: int):
         """The fixed profile's forces of steps ``first`` .. ``first + steps - 1``, flat, from

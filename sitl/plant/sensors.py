@@ -88,8 +88,18 @@ def exact_estimate(time_s: float, position_ned, velocity_ned, quaternion, body_r
     )
 
 
+SNAPSHOT_SIZE = 13
+"""A truth snapshot, flat: position (3), velocity (3), quaternion (4), body rates (3)."""
+
+
+def _flat(truth) -> tuple:
+    position, velocity, quaternion, rates = truth
+    return (*position, *velocity, *quaternion, *rates)
+
+
 class NoisyEstimator:
-    """Delayed, noisy, rate-limited estimate; fed the truth once per physics step."""
+    """Delayed, noisy, rate-limited estimate; fed the truth once per physics step
+    (:meth:`record`) or a run of steps at once (:meth:`record_steps`)."""
 
     def __init__(self, noise: NoiseConfig, physics_rate_hz: float, telemetry_rate_hz: float, seed: int, initial_truth):
         self.noise = noise
@@ -100,8 +110,8 @@ class NoisyEstimator:
         self.velocity_delay_steps = round(noise.velocity_delay_s * physics_rate_hz)
         self.attitude_delay_steps = round(noise.attitude_delay_s * physics_rate_hz)
         depth = 1 + max(self.position_delay_steps, self.velocity_delay_steps, self.attitude_delay_steps)
-        # truth snapshots (position, velocity, quaternion, rates); [-1] is the newest
-        self._history = collections.deque([initial_truth] * depth, maxlen=depth)
+        # flat truth snapshots (SNAPSHOT_SIZE values); [-1] is the newest
+        self._history = collections.deque([_flat(initial_truth)] * depth, maxlen=depth)
         self._wander_a = math.exp(-self.sample_period_s / noise.position_wander_time_s)
         self._wander_k = noise.position_wander_std_m * math.sqrt(1.0 - self._wander_a**2)
         self._walk = noise.position_bias_walk_m_per_sqrt_s * math.sqrt(self.sample_period_s)
@@ -116,27 +126,47 @@ class NoisyEstimator:
         self.latest = self._sample(0.0)
 
     def record(self, step_index: int, time_s: float, truth) -> None:
-        """Push the truth after physics step ``step_index``; produce a sample when one is due."""
-        self._history.append(truth)
+        """Push the truth (position, velocity, quaternion, rates) after physics step
+        ``step_index``; produce a sample when one is due."""
+        self._history.append(_flat(truth))
         if step_index % self.steps_per_sample == 0:
             self.latest = self._sample(time_s)
+
+    def record_steps(self, first_step: int, dt: float, values) -> None:
+        """:meth:`record` for the steps from ``first_step`` on, their truths given flat
+        (SNAPSHOT_SIZE values each, as the plant's kernel traces them): one call per
+        controller cycle instead of one per physics step."""
+        history, every = self._history, self.steps_per_sample
+        for k in range(len(values) // SNAPSHOT_SIZE):
+            history.append(values[SNAPSHOT_SIZE * k : SNAPSHOT_SIZE * (k + 1)])
+            step = first_step + k
+            if step % every == 0:
+                self.latest = self._sample(step * dt)
 
     def _sample(self, time_s: float) -> EstimatedState:
         nz, h = self.noise, self._history
         n = self._rng.standard_normal(_DRAWS).tolist()
-        position = h[-1 - self.position_delay_steps][0]
-        velocity = h[-1 - self.velocity_delay_steps][1]
-        _, _, quaternion, rates = h[-1 - self.attitude_delay_steps]
+        position = h[-1 - self.position_delay_steps][0:3]
+        velocity = h[-1 - self.velocity_delay_steps][3:6]
+        attitude = h[-1 - self.attitude_delay_steps]
+        quaternion, rates = attitude[6:10], attitude[10:13]
+        # written out per axis (no generators): this runs for every sample of a noisy run
         b, x, a, k = self._bias, self._wander, self._wander_a, self._wander_k
         for i in range(3):
             b[i] += self._walk * n[i]
             x[i] = a * x[i] + k * n[3 + i]
-        p = tuple(position[i] + b[i] + x[i] + nz.position_std_m * n[6 + i] for i in range(3))
+        sp = nz.position_std_m
+        p = (
+            position[0] + b[0] + x[0] + sp * n[6],
+            position[1] + b[1] + x[1] + sp * n[7],
+            position[2] + b[2] + x[2] + sp * n[8],
+        )
         acc, v_prev, ka = self._accel, self._v_prev, self._accel_k
         for i in range(3):
             acc[i] += ka * ((velocity[i] - v_prev[i]) / self.sample_period_s - acc[i])
         self._v_prev = tuple(velocity)
-        vx, vy, vz = (velocity[i] - VELOCITY_ACCEL_LAG_S * acc[i] for i in range(3))
+        lag = VELOCITY_ACCEL_LAG_S
+        vx, vy, vz = velocity[0] - lag * acc[0], velocity[1] - lag * acc[1], velocity[2] - lag * acc[2]
         vb = nz.velocity_bias_ned_m_s
         sv = nz.velocity_std_m_s
         v = (
@@ -147,7 +177,8 @@ class NoisyEstimator:
         roll, pitch, yaw = frames.euler_from_quaternion(quaternion)
         sa = nz.attitude_std_rad
         roll, pitch, yaw = roll + sa * n[12], pitch + sa * n[13], frames.wrap_pi(yaw + sa * n[14])
-        w = tuple(rates[i] + nz.rate_std_rad_s * n[15 + i] for i in range(3))
+        sw = nz.rate_std_rad_s
+        w = (rates[0] + sw * n[15], rates[1] + sw * n[16], rates[2] + sw * n[17])
         q = frames.quaternion_from_euler(roll, pitch, yaw)
         return EstimatedState(time_s, p, v, roll, pitch, yaw, w, q)  # type: ignore[arg-type]
 
