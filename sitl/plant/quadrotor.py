@@ -182,6 +182,7 @@ class SimulatedQuadrotor:
         self._force_chunk: tuple[int, object] = (0, [])  # (its first step, 3 forces per step)
         self._no_trace = state_vector(())
         self._trace_buffer = self._no_trace
+        self._step_force = state_vector((0.0, 0.0, 0.0))
         body, rotors, loop = self._body, self._motors, self._loop
         # what physics_steps takes first, the same vectors for the vehicle's life
         self._components = (
@@ -263,8 +264,10 @@ class SimulatedQuadrotor:
         if steps == 0:
             return
         dt, first, wind = self.dt, self._steps, self.wind
-        if steps == 1:
-            forces = list(wind.update(first * dt, dt, self._body.position_ned, self._body.velocity_ned))
+        if steps == 1:  # an air-velocity wind, stepped with the vehicle: the hot path of such runs
+            start = floats(self._body.state, rb.PX, rb.QW)
+            forces = self._step_force
+            forces[0], forces[1], forces[2] = wind.update(first * dt, dt, start[0:3], start[3:6])
         elif self._fixed_profile:
             forces = self._forces_ahead(first, steps)
         else:
