@@ -2,7 +2,9 @@
 
 The plain-Python path is what a plain install (and the drone) runs; the compiled one is
 what the campaign runs with the ``campaign`` extra. Noise off, one scenario: the position
-histories agree to 1e-9 m.
+histories agree to 1e-9 m. Both the force-profile path (paper-circle, noise off) and the
+air-velocity wind stepped inside the kernel (paper-line: mean wind + Dryden turbulence
+through drag, noise on, 12 s so that Dryden draws a second block of normals).
 """
 
 from __future__ import annotations
@@ -15,7 +17,7 @@ import sys
 import numpy as np
 import pytest
 
-from sitl.plant import attitude_laws, inner_loop, jit
+from sitl.plant import attitude_laws, inner_loop, jit, wind
 from stwind_companion import frames
 from stwind_companion.control.smc import switch
 
@@ -31,28 +33,32 @@ from stwind_companion.simulation import get_scenario, run_scenario
 
 assert jit.COMPILED == (sys.argv[2] == "compiled"), jit.COMPILED
 plant = load_sitl_config(overrides={"sim": {"inner_loop": sys.argv[3]}})
-run = run_scenario(
-    load_config(None), get_scenario("paper-circle"), "sta-observer", wind_n=5.0, noise=False, duration_s=8.0,
-    plant_config=plant,
-)
-np.save(sys.argv[1], run.position_ned)
+if sys.argv[4] == "paper-circle":
+    kwargs = dict(wind_n=5.0, noise=False, duration_s=8.0)
+else:
+    kwargs = dict(noise=True, seed=4, duration_s=12.0)
+run = run_scenario(load_config(None), get_scenario(sys.argv[4]), "sta-observer", plant_config=plant, **kwargs)
+np.save(sys.argv[1], np.hstack([run.position_ned, run.force_true_n]))
 """
 
 
-def _positions(tmp_path, mode: str, inner: str) -> np.ndarray:
+def _positions(tmp_path, mode: str, inner: str, scenario: str) -> np.ndarray:
+    """The run's true positions and wind forces, one row per controller cycle."""
     env = dict(os.environ)
     env.pop("NUMBA_DISABLE_JIT", None)
     if mode == "python":
         env["NUMBA_DISABLE_JIT"] = "1"
-    out = tmp_path / f"{mode}-{inner}.npy"
-    subprocess.run([sys.executable, "-c", FLY, str(out), mode, inner], check=True, env=env, timeout=600)
+    out = tmp_path / f"{mode}-{inner}-{scenario}.npy"
+    subprocess.run([sys.executable, "-c", FLY, str(out), mode, inner, scenario], check=True, env=env, timeout=600)
     return np.load(out)
 
 
-@pytest.mark.parametrize("inner", ["ardupilot", "paper-sta"])
-def test_compiled_and_plain_python_plants_fly_the_same_run(tmp_path, inner):
-    compiled = _positions(tmp_path, "compiled", inner)
-    plain = _positions(tmp_path, "python", inner)
+@pytest.mark.parametrize(
+    "inner, scenario", [("ardupilot", "paper-circle"), ("paper-sta", "paper-circle"), ("ardupilot", "paper-line")]
+)
+def test_compiled_and_plain_python_plants_fly_the_same_run(tmp_path, inner, scenario):
+    compiled = _positions(tmp_path, "compiled", inner, scenario)
+    plain = _positions(tmp_path, "python", inner, scenario)
     assert compiled.shape == plain.shape and compiled.shape[0] > 300
     assert np.max(np.abs(compiled - plain)) <= 1e-9
 
@@ -75,3 +81,4 @@ def test_this_process_runs_the_compiled_kernels():
         pytest.skip("NUMBA_DISABLE_JIT=1: the plain-Python plant")
     assert jit.COMPILED
     assert hasattr(inner_loop.inner_loop_update, "py_func")  # a numba dispatcher
+    assert hasattr(wind.air_wind_step, "py_func") and hasattr(wind.dryden_step, "py_func")

@@ -18,7 +18,7 @@ from sitl.plant.force_profiles import (
     SumForce,
     fixed_for_the_flight,
 )
-from sitl.plant.wind import AirVelocityWind, DragModel, DrydenTurbulence, ForceWind, make_dryden
+from sitl.plant.wind import D_NEXT, AirVelocityWind, DragModel, DrydenTurbulence, ForceWind, make_dryden
 
 CONFIG = load_sitl_config()
 F = (1.0, -4.0, 0.5)
@@ -178,3 +178,84 @@ def test_turbulence_is_reproducible_from_its_seed():
     a, b, c = run(5), run(5), run(6)
     assert a == b and a != c
     assert len({f for f in a}) > 400  # it does vary
+
+
+class _PerStepWind:
+    """An air-velocity wind behind the plain WindModel interface: the plant steps it in
+    Python, one physics step per kernel call (the path every other wind takes)."""
+
+    def __init__(self, wind: AirVelocityWind):
+        self.inner = wind
+
+    force_n = property(lambda self: self.inner.force_n)
+    wind_velocity_ned = property(lambda self: self.inner.wind_velocity_ned)
+    air_velocity_ned = property(lambda self: self.inner.air_velocity_ned)
+
+    def update(self, t, dt, position_ned, velocity_ned):
+        return self.inner.update(t, dt, position_ned, velocity_ned)
+
+
+def _fly_with_live_changes(per_step: bool, noise: bool):
+    """12 s (past one block of Dryden's normals) with the mean wind and W20 changed in flight;
+    per 0.05 s: position, velocity, the wind's public attributes, the gust."""
+    from sitl.plant import SimulatedQuadrotor
+    from stwind_companion.frames import quaternion_from_euler
+
+    wind = AirVelocityWind((1.0, 3.0, 0.0), DragModel.from_config(CONFIG.sim.drag), make_dryden(CONFIG, 4.0, 11), 0.5)
+    quad = SimulatedQuadrotor(CONFIG, _PerStepWind(wind) if per_step else wind, noise=noise, seed=2)
+    rows = []
+    for k in range(240):
+        if k == 40:
+            wind.set_mean_wind(6.0, 200.0, 10.0)
+        if k == 80:
+            wind.turbulence.w20_m_s = 8.0
+        if k == 120:
+            wind.turbulence.w20_m_s = 0.0
+        if k == 140:
+            wind.turbulence.w20_m_s = 2.0
+            wind.set_mean_wind(0.0, 0.0)
+        quad.set_attitude_target(quaternion_from_euler(0.03 * (k // 20 % 3 - 1), -0.02, 0.1), quad.hover_throttle)
+        quad.advance(0.05)
+        t = quad.truth
+        rows.append(
+            (
+                *t.position_ned,
+                *t.velocity_ned,
+                *quad.estimate().position_ned,
+                *quad.wind_force_n,
+                *wind.wind_velocity_ned,
+                *wind.air_velocity_ned,
+                *wind.mean_wind_ned,
+                *wind.turbulence.velocity_uvw,
+            )
+        )
+    return np.array(rows)
+
+
+@pytest.mark.parametrize("noise", [False, True])
+def test_an_air_wind_stepped_in_the_kernel_is_the_one_stepped_in_python(noise):
+    """advance() runs an AirVelocityWind inside the plant's kernel for all its steps, its
+    normals drawn ahead: the same flight, bit for bit, as stepping it per physics step
+    through WindModel.update, live changes of the mean wind and W20 included."""
+    in_kernel = _fly_with_live_changes(False, noise)
+    assert np.array_equal(in_kernel, _fly_with_live_changes(True, noise))
+    gust = in_kernel[:, 21:24]
+    assert np.ptp(gust, axis=0).min() > 0.01 and np.ptp(in_kernel[:, 18:21], axis=0).max() > 3.0  # it gusts, blows
+    assert np.all(gust[120:140] == 0.0) and np.all(gust[140:] != 0.0)  # W20 0: no gust, then gusts again
+
+
+def test_dryden_normals_are_its_generators_blocks_in_order():
+    """Drawn ahead or when needed, the normals are the Generator's 4096 x 3 blocks in order."""
+    d = DrydenTurbulence(3.0, np.random.default_rng(9), 1.0, 3.048)
+    d.update(0.0025, 5.0, 2.0)
+    d.reserve(5000)  # the rest of the first block and a second one
+    rng = np.random.default_rng(9)
+    blocks = np.concatenate([rng.standard_normal((4096, 3)).ravel() for _ in range(2)])
+    assert np.array_equal(np.asarray(d.noise), blocks[3:])
+    for _ in range(5000):
+        d.update(0.0025, 5.0, 2.0)
+    row = int(d.state[D_NEXT])
+    assert row == 5000 and np.array_equal(np.asarray(d.noise)[3 * row : 3 * row + 3], blocks[3 * 5001 : 3 * 5002])
+    for _ in range(3192):  # into the third block, drawn when a step needs it
+        d.update(0.0025, 5.0, 2.0)
+    assert int(d.state[D_NEXT]) == 1 and np.array_equal(np.asarray(d.noise), rng.standard_normal((4096, 3)).ravel())

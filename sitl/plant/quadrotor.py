@@ -16,8 +16,10 @@ bit for bit; the sensor noise has its own generator seeded with ``seed``.
 The step is one kernel (:func:`physics_steps`, compiled with numba when installed, see
 :mod:`sitl.plant.jit`) over the components' state vectors. :meth:`SimulatedQuadrotor.advance`
 runs all its steps in one call when the wind is a force profile of time alone
-(:class:`~sitl.plant.wind.ForceWind`: its forces are known in advance); an air-velocity
-wind depends on the vehicle's velocity, so it is stepped one physics step per call. A
+(:class:`~sitl.plant.wind.ForceWind`: its forces are known in advance) or an air-velocity
+wind (:class:`~sitl.plant.wind.AirVelocityWind`: its step is a kernel too, run inside
+:func:`air_wind_physics_steps` on the wind's own state vectors); any other wind depends
+on the vehicle's state through Python, so it is stepped one physics step per call. A
 profile fixed for the whole flight is evaluated FORCE_CHUNK_STEPS steps ahead at a time
 (:func:`~sitl.plant.force_profiles.fixed_for_the_flight`): one vectorised call per second of flight
 instead of one Python call per step, the largest cost around the compiled kernel.
@@ -39,7 +41,7 @@ from sitl.plant.jit import COMPILED, floats, kernel, state_vector
 from sitl.plant.motors import KF, Mixer, Motors, ThrustCurve, mixer_wrench, motors_spin_down, motors_step
 from sitl.plant.rigid_body import RigidBody, rigid_body_step
 from sitl.plant.sensors import SNAPSHOT_SIZE, EstimatedState, NoisyEstimator, exact_estimate
-from sitl.plant.wind import ForceWind, WindModel
+from sitl.plant.wind import AirVelocityWind, ForceWind, WindModel, air_wind_step
 from stwind_companion import frames
 
 Vec3 = tuple[float, float, float]
@@ -60,52 +62,88 @@ position, velocity, quaternion, rates (the estimator's snapshot)."""
 
 
 @kernel
-def physics_steps(q, qp, body, body_p, rotors, rotors_p, mixer, loop, loop_p, armed, forces, trace) -> None:
-    """len(forces) / 3 physics steps (see the module docstring), the wind force (N, NED) of
-    step i at forces[3 i: 3 i + 3]; the body's state after each step into ``trace`` if it
-    is not empty (SNAPSHOT values per step)."""
+def physics_step(q, qp, body, body_p, rotors, rotors_p, mixer, loop, loop_p, armed, fx, fy, fz) -> None:
+    """One physics step (see the module docstring) with the wind force (fx, fy, fz), N, NED."""
     dt = qp[DT]
+    q[START_POSITION], q[START_POSITION + 1], q[START_POSITION + 2] = body[rb.PX], body[rb.PY], body[rb.PZ]
+    q[START_VELOCITY], q[START_VELOCITY + 1], q[START_VELOCITY + 2] = body[rb.VX], body[rb.VY], body[rb.VZ]
+    if armed:
+        relaxed = body[rb.ON_GROUND] != 0.0 and loop[THROTTLE] < qp[HOVER_THROTTLE]
+        a1, a2, a3, a4 = inner_loop_update(
+            loop,
+            loop_p,
+            mixer,
+            (body[rb.QW], body[rb.QX], body[rb.QY], body[rb.QZ]),
+            (body[rb.WX], body[rb.WY], body[rb.WZ]),
+            relaxed,
+        )
+        motors_step(rotors, rotors_p, a1, a2, a3, a4)
+    else:
+        a1 = a2 = a3 = a4 = 0.0
+        motors_spin_down(rotors, rotors_p)
+    q[COMMANDS], q[COMMANDS + 1], q[COMMANDS + 2], q[COMMANDS + 3] = a1, a2, a3, a4
+    kf = rotors_p[KF]
+    w1, w2, w3, w4 = rotors[0], rotors[1], rotors[2], rotors[3]
+    t1, x1, y1, z1 = mixer_wrench(mixer, kf * w1 * w1, kf * w2 * w2, kf * w3 * w3, kf * w4 * w4)
+    momentum = 0.0
+    inertia = qp[ROTOR_INERTIA]
+    if inertia != 0.0:
+        # A rotor spinning CCW seen from above (s = +1) turns about -z (FRD).
+        s1, s2, s3, s4 = qp[SPINS], qp[SPINS + 1], qp[SPINS + 2], qp[SPINS + 3]
+        momentum = -inertia * (s1 * w1 + s2 * w2 + s3 * w3 + s4 * w4)
+    rigid_body_step(
+        body,
+        body_p,
+        dt,
+        0.5 * (q[WRENCH] + t1),
+        0.5 * (q[WRENCH + 1] + x1),
+        0.5 * (q[WRENCH + 2] + y1),
+        0.5 * (q[WRENCH + 3] + z1),
+        fx,
+        fy,
+        fz,
+        momentum,
+    )
+    q[WRENCH], q[WRENCH + 1], q[WRENCH + 2], q[WRENCH + 3] = t1, x1, y1, z1
+
+
+@kernel
+def physics_steps(q, qp, body, body_p, rotors, rotors_p, mixer, loop, loop_p, armed, forces, trace) -> None:
+    """len(forces) / 3 physics steps, the wind force (N, NED) of step i at
+    forces[3 i: 3 i + 3]; the body's state after each step into ``trace`` if it is not
+    empty (SNAPSHOT values per step)."""
     for i in range(len(forces) // 3):
-        q[START_POSITION], q[START_POSITION + 1], q[START_POSITION + 2] = body[rb.PX], body[rb.PY], body[rb.PZ]
-        q[START_VELOCITY], q[START_VELOCITY + 1], q[START_VELOCITY + 2] = body[rb.VX], body[rb.VY], body[rb.VZ]
-        if armed:
-            relaxed = body[rb.ON_GROUND] != 0.0 and loop[THROTTLE] < qp[HOVER_THROTTLE]
-            a1, a2, a3, a4 = inner_loop_update(
-                loop,
-                loop_p,
-                mixer,
-                (body[rb.QW], body[rb.QX], body[rb.QY], body[rb.QZ]),
-                (body[rb.WX], body[rb.WY], body[rb.WZ]),
-                relaxed,
-            )
-            motors_step(rotors, rotors_p, a1, a2, a3, a4)
-        else:
-            a1 = a2 = a3 = a4 = 0.0
-            motors_spin_down(rotors, rotors_p)
-        q[COMMANDS], q[COMMANDS + 1], q[COMMANDS + 2], q[COMMANDS + 3] = a1, a2, a3, a4
-        kf = rotors_p[KF]
-        w1, w2, w3, w4 = rotors[0], rotors[1], rotors[2], rotors[3]
-        t1, x1, y1, z1 = mixer_wrench(mixer, kf * w1 * w1, kf * w2 * w2, kf * w3 * w3, kf * w4 * w4)
-        momentum = 0.0
-        inertia = qp[ROTOR_INERTIA]
-        if inertia != 0.0:
-            # A rotor spinning CCW seen from above (s = +1) turns about -z (FRD).
-            s1, s2, s3, s4 = qp[SPINS], qp[SPINS + 1], qp[SPINS + 2], qp[SPINS + 3]
-            momentum = -inertia * (s1 * w1 + s2 * w2 + s3 * w3 + s4 * w4)
-        rigid_body_step(
+        physics_step(
+            q,
+            qp,
             body,
             body_p,
-            dt,
-            0.5 * (q[WRENCH] + t1),
-            0.5 * (q[WRENCH + 1] + x1),
-            0.5 * (q[WRENCH + 2] + y1),
-            0.5 * (q[WRENCH + 3] + z1),
+            rotors,
+            rotors_p,
+            mixer,
+            loop,
+            loop_p,
+            armed,
             forces[3 * i],
             forces[3 * i + 1],
             forces[3 * i + 2],
-            momentum,
         )
-        q[WRENCH], q[WRENCH + 1], q[WRENCH + 2], q[WRENCH + 3] = t1, x1, y1, z1
+        if len(trace) > 0:
+            for j in range(SNAPSHOT):
+                trace[SNAPSHOT * i + j] = body[j]
+
+
+@kernel
+def air_wind_physics_steps(
+    q, qp, body, body_p, rotors, rotors_p, mixer, loop, loop_p, armed, steps, a, ap, d, dp, noise, trace
+) -> None:
+    """``steps`` physics steps in an air-velocity wind (:func:`~sitl.plant.wind.air_wind_step`
+    on its vectors ``a`` .. ``noise``, from the state at each step's start); ``trace`` as
+    :func:`physics_steps`."""
+    dt = qp[DT]
+    for i in range(steps):
+        fx, fy, fz = air_wind_step(a, ap, d, dp, noise, dt, -body[rb.PZ], body[rb.VX], body[rb.VY], body[rb.VZ])
+        physics_step(q, qp, body, body_p, rotors, rotors_p, mixer, loop, loop_p, armed, fx, fy, fz)
         if len(trace) > 0:
             for j in range(SNAPSHOT):
                 trace[SNAPSHOT * i + j] = body[j]
@@ -179,6 +217,8 @@ class SimulatedQuadrotor:
         # the kernel takes the wind's forces in advance only from a profile of time alone
         self._force_profile = self.wind.profile if isinstance(self.wind, ForceWind) else None
         self._fixed_profile = self._force_profile is not None and fixed_for_the_flight(self._force_profile)
+        # an air-velocity wind steps inside the kernel; other winds in Python, step by step
+        self._air_wind = self.wind if isinstance(self.wind, AirVelocityWind) else None
         self._force_chunk: tuple[int, object] = (0, [])  # (its first step, 3 forces per step)
         self._no_trace = state_vector(())
         self._trace_buffer = self._no_trace
@@ -252,19 +292,27 @@ class SimulatedQuadrotor:
         if not math.isfinite(duration_s) or duration_s < 0.0:
             raise ValueError(f"advance: duration must be finite and >= 0, got {duration_s}")
         steps = round(duration_s / self.dt)
-        if self._force_profile is not None:
+        if self._force_profile is not None or self._air_wind is not None:
             self._run(steps)
         else:
             for _ in range(steps):
                 self._run(1)
 
     def _run(self, steps: int) -> None:
-        """``steps`` physics steps in one kernel call; the wind's forces must be known ahead
-        for more than one (a force profile)."""
+        """``steps`` physics steps in one kernel call; for more than one the wind must be a
+        force profile (its forces known ahead) or an air-velocity wind (stepped in the kernel)."""
         if steps == 0:
             return
         dt, first, wind = self.dt, self._steps, self.wind
-        if steps == 1:  # an air-velocity wind, stepped with the vehicle: the hot path of such runs
+        estimator = self._estimator
+        if self._air_wind is not None:
+            trace = self._trace(steps) if estimator is not None else self._no_trace
+            air_wind_physics_steps(*self._components, self.armed, steps, *self._air_wind.kernel_vectors(steps), trace)
+            self._steps = first + steps
+            if estimator is not None:
+                estimator.record_steps(first + 1, dt, trace.tolist() if COMPILED else trace)
+            return
+        if steps == 1:  # a wind of the vehicle's state in Python (the SIM_WIND_* parameter wind)
             start = floats(self._body.state, rb.PX, rb.QW)
             forces = self._step_force
             forces[0], forces[1], forces[2] = wind.update(first * dt, dt, start[0:3], start[3:6])
@@ -275,7 +323,6 @@ class SimulatedQuadrotor:
             forces = [c for k in range(steps) for c in force_n((first + k) * dt)]
         if COMPILED and isinstance(forces, list):
             forces = np.array(forces)
-        estimator = self._estimator
         trace = self._trace(steps) if estimator is not None else self._no_trace
         physics_steps(*self._components, self.armed, forces, trace)
         if steps > 1:  # the wind's own record of the last step, as stepping it would leave it
