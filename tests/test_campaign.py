@@ -283,12 +283,19 @@ def test_a_run_that_raises_is_recorded_and_the_campaign_goes_on(short_file, tmp_
     assert all(r["error"] is None and r["mse_x"] is not None for k, r in rows.items() if k != victim)
 
 
-def test_batches_keep_dask_overhead_small():
+def test_batches_keep_dask_overhead_small_and_shrink_at_the_end():
     runs = [{"duration_s": 40.0}] * 1000
     parts = engine.batches(runs, 2)
-    assert len(parts) >= engine.TASKS_PER_WORKER * 2
-    assert min(sum(r["duration_s"] for r in p) for p in parts[:-1]) >= engine.TARGET_TASK_SIM_S
+    sizes = [sum(r["duration_s"] for r in p) for p in parts]
     assert sum(len(p) for p in parts) == 1000
+    slots = engine.TASKS_PER_WORKER * 2
+    # full batches until the last slots x TARGET of work, then shrinking to single runs
+    assert all(s >= engine.TARGET_TASK_SIM_S for s in sizes[: len(sizes) - 3 * slots])
+    assert sizes == sorted(sizes, reverse=True) and sizes[-1] == 40.0
+    assert len(parts) <= 1000 * 40.0 / engine.TARGET_TASK_SIM_S + 3 * slots
+    # a small campaign: at least TASKS_PER_WORKER batches per worker, whole runs each
+    few = engine.batches([{"duration_s": 40.0}] * 40, 2)
+    assert len(few) >= slots and sum(len(p) for p in few) == 40
 
 
 # --- report and replay ----------------------------------------------------------------------

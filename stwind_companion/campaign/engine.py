@@ -29,12 +29,11 @@ from stwind_companion.campaign.spec import Campaign
 log = logging.getLogger(__name__)
 
 TASKS_PER_WORKER = 8
-"""Batches per worker: enough for the load to even out and the progress to move."""
+"""Batches per worker at least: enough for the load to even out and the progress to move."""
 TARGET_TASK_SIM_S = 120.0
-"""Simulated seconds a batch aims at (~0.7 s of wall with the plant compiled, ~3 s in
+"""Simulated seconds a batch aims at (~0.5 s of wall with the plant compiled, ~3 s in
 plain Python): Dask's few milliseconds per task are then under 1 % of it (``bench``
-measures 0.3-0.4 %). Smaller campaigns get smaller batches (TASKS_PER_WORKER), never
-below one run."""
+measures 0.4-0.6 %). Batches shrink towards the end (see :func:`batches`), never below one run."""
 PROGRESS_PERIOD_S = 2.0
 WORKER_CONFIG = {"distributed.worker.profile.enabled": False}
 """Dask's profiler samples the running task's stack every 10 ms, each time taking the GIL
@@ -43,17 +42,22 @@ from a simulation that never releases it: off, a campaign's runs go about 10 % f
 
 
 def batches(runs: list[dict], workers: int) -> list[list[dict]]:
-    """Contiguous batches of about TARGET_TASK_SIM_S each, at least TASKS_PER_WORKER x workers of them."""
+    """Contiguous batches of about TARGET_TASK_SIM_S each, or of the work still to cut over
+    TASKS_PER_WORKER x workers where that is less: the batches shrink towards the end
+    (guided self-scheduling), so that at the end no worker idles through most of a big
+    batch while another finishes its last one (with 17 equal batches on 2 workers that
+    was 5 % of the campaign's wall time)."""
     if not runs:
         return []
-    total = sum(r["duration_s"] for r in runs)
-    per_batch = min(TARGET_TASK_SIM_S, total / (TASKS_PER_WORKER * max(1, workers)))
+    remaining = sum(r["duration_s"] for r in runs)
+    slots = TASKS_PER_WORKER * max(1, workers)
     out, current, acc = [], [], 0.0
     for r in runs:
         current.append(r)
         acc += r["duration_s"]
-        if acc >= per_batch:
+        if acc >= min(TARGET_TASK_SIM_S, remaining / slots):
             out.append(current)
+            remaining -= acc
             current, acc = [], 0.0
     if current:
         out.append(current)
