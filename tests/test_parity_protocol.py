@@ -9,7 +9,9 @@ Each autopilot boots once for the module (three links: SERIAL0-2 on the real one
 tests run in file order on that one vehicle, so they follow its boot: the heartbeat at
 boot, arming refused while the EKF has no position, parameters and streams while it
 waits for GPS, then arming, flight and landing. Times are vehicle times (SYSTEM_TIME
-streamed on link 1, ``time_boot_ms``); wall-clock limits only bound the waits.
+streamed on link 1, ``time_boot_ms``); wall-clock limits only bound the waits. The real
+firmware boots at 2x and goes on at ``PROTOCOL_SPEEDUP`` once the boot's events are seen
+(the ``vehicle`` fixture).
 """
 
 from __future__ import annotations
@@ -26,6 +28,13 @@ from sitl.config import load_sitl_config
 from sitl.server import FakeAutopilot
 
 FAKE_SPEEDUP = paced(10.0)
+BOOT_SPEEDUP = paced(2.0)
+"""The real firmware's boot: its timeline is asserted event by event, and at 5x a busy
+machine let the firmware run past an event before the test looked for it."""
+PROTOCOL_SPEEDUP = paced(10.0)
+"""The real firmware after its boot's events: what follows is counted and timed in vehicle
+time only, and no closed loop runs from the tests (SIM_SPEEDUP, which SIM_Aircraft.cpp
+applies from the next frame on)."""
 REAL_PARAMS = {"MOT_THST_HOVER": 0.35}
 """ArduCopter's compiled default (AP_MotorsMulticopter.h), which SITL's copter.parm sets
 to 0.39 for its 3 kg frame: restored so both report the firmware's default."""
@@ -116,10 +125,18 @@ class Vehicle:
 
     kind: str
     links: list[Client]
+    past_boot: bool = False
 
     @property
     def clock(self) -> Client:
         return self.links[1]
+
+    def boot_seen(self) -> Vehicle:
+        """The boot's events are asserted: the real firmware on at PROTOCOL_SPEEDUP."""
+        if self.kind == "real" and not self.past_boot:
+            assert self.clock.set_param("SIM_SPEEDUP", PROTOCOL_SPEEDUP) == pytest.approx(PROTOCOL_SPEEDUP)
+        self.past_boot = True
+        return self
 
     def now(self) -> float:
         """Vehicle time (s) from the newest SYSTEM_TIME on link 1."""
@@ -201,7 +218,8 @@ def _start_clock(links: list[Client]) -> list[Client]:
 
 
 @pytest.fixture(scope="module", params=["fake", pytest.param("real", marks=pytest.mark.real_sitl)])
-def vehicle(request, tmp_path_factory):
+def booting(request, tmp_path_factory):
+    """The vehicle from its power-on (the boot's own tests)."""
     if request.param == "fake":
         fa = FakeAutopilot(load_sitl_config(), ["udpin:127.0.0.1:0"] * 3, speedup=FAKE_SPEEDUP)
         links = _clients(fa.ports)  # before the start: the first HEARTBEAT (BOOT) reaches them
@@ -212,10 +230,8 @@ def vehicle(request, tmp_path_factory):
     else:
         binary = request.getfixturevalue("arducopter_binary")
         request.getfixturevalue("real_sitl_netns")
-        # speed-up 2: the boot timeline is asserted event by event, and at 5x a busy machine
-        # let the firmware run past an event before the test looked for it
         sitl = ArduCopterSitl(
-            binary, tmp_path_factory.mktemp("parity") / "sitl", REAL_PARAMS, speedup=paced(2.0)
+            binary, tmp_path_factory.mktemp("parity") / "sitl", REAL_PARAMS, speedup=BOOT_SPEEDUP
         ).start()
         try:
             links = _clients([sitl.url(0), sitl.url(1), sitl.url(2)])  # SERIAL0 first: it starts the clock
@@ -226,12 +242,18 @@ def vehicle(request, tmp_path_factory):
         c.close()
 
 
-def test_boot_heartbeat_then_standby(vehicle):
+@pytest.fixture
+def vehicle(booting):
+    """The vehicle for the tests after the boot's (they follow those in file order)."""
+    return booting.boot_seen()
+
+
+def test_boot_heartbeat_then_standby(booting):
     """BOOT (1) with base_mode 89 until ArduPilot is ready, then STANDBY (3), 81, STABILIZE."""
-    first = vehicle.links[0].recv("HEARTBEAT", 10.0)
+    first = booting.links[0].recv("HEARTBEAT", 10.0)
     assert (first.system_status, first.base_mode, first.custom_mode) == (mavlink.MAV_STATE_BOOT, BOOT_BASE_MODE, 0)
     assert (first.type, first.autopilot) == (mavlink.MAV_TYPE_QUADROTOR, mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA)
-    standby = vehicle.links[0].recv("HEARTBEAT", 10.0, lambda m: m.system_status != mavlink.MAV_STATE_BOOT)
+    standby = booting.links[0].recv("HEARTBEAT", 10.0, lambda m: m.system_status != mavlink.MAV_STATE_BOOT)
     assert (standby.system_status, standby.base_mode, standby.custom_mode) == (
         mavlink.MAV_STATE_STANDBY,
         STABILIZE_BASE_MODE,
@@ -239,16 +261,16 @@ def test_boot_heartbeat_then_standby(vehicle):
     )
 
 
-def test_arming_refused_without_position(vehicle):
+def test_arming_refused_without_position(booting):
     """ACK FAILED (4) with "Arm: " STATUSTEXTs; GUIDED needs the EKF origin, then a position."""
-    gcs = vehicle.links[1]
+    gcs = booting.links[1]
     assert gcs.set_mode(4) == mavlink.MAV_RESULT_ACCEPTED  # disarmed: any mode
     hb = gcs.wait_heartbeat(lambda m: m.custom_mode == 4)
     assert (hb.base_mode, hb.system_status) == (GUIDED_BASE_MODE, mavlink.MAV_STATE_STANDBY)
     before = len(gcs.texts)
     assert gcs.command(mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1) == mavlink.MAV_RESULT_FAILED
     assert _text_after(gcs, before, lambda t: t.startswith("Arm: ")) is not None
-    vehicle.wait_text("EKF3 IMU0 origin set")
+    booting.wait_text("EKF3 IMU0 origin set")
     before = len(gcs.texts)
     assert gcs.command(mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1) == mavlink.MAV_RESULT_FAILED
     assert _text_after(gcs, before, lambda t: t == "Arm: Need Position Estimate") is not None
