@@ -257,10 +257,32 @@ PARAMS_WITHIN_S = 10.0
 a MAVFTP answer MAVProxy falls back to PARAM_REQUEST_LIST only after its FTP timeout: 60 s
 of vehicle time at this speed-up (measured against the fake without its MAVFTP server)."""
 GUID_OPTIONS = 8
+MAVPROXY_STREAMRATE = max(1, int(4 // MAVPROXY_SPEEDUP))
+"""MAVProxy's ``set streamrate`` (Hz of vehicle time; 4 is its default). On the field its
+streams come at 4 Hz of wall time; at a speed-up the same rate is that many times more
+messages per wall second, each parsed and handed to every module in Python (mavproxy.py
+``process_master``): at 5x MAVProxy took 28 % of a core at 4 Hz against the fake, 41 %
+against the real firmware; 11 % and 18 % at 1 Hz. Under two CPU hogs it kept up even at
+4 Hz (its socket's receive queue stayed under 1 KB), but stopped for 90 % of every 200 ms
+(SIGSTOP) at 5x it fell further behind every second (the queue growing, ``status`` 4
+vehicle s old) where at 1 Hz it kept up. Divided by the speed-up, it asks for no more
+messages per wall second than on the field."""
+STATUS_FRESH_S = 3.0
+"""The GLOBAL_POSITION_INT ``status`` shows is at most this old (vehicle time) when read."""
+STATUS_WITHIN_S = 10.0
+"""``status`` shows a fresh position this soon (vehicle time) after the vehicle has one."""
 
 
 def _spawn_mavproxy(url: str, cwd):
-    """``mavproxy.py --master URL`` on a pseudo-terminal (its shell reads commands there)."""
+    """``mavproxy.py --master URL`` on a pseudo-terminal (its shell reads commands there).
+
+    ``--streamrate -1``: no stream request at start; :meth:`MavProxySession.start_streams`
+    asks for them once MAVProxy has seen the vehicle. MAVProxy's own first request is a race:
+    main_loop waits only 0.1 s (``wait_heartbeat(timeout=0.1)``) for a heartbeat; without one
+    ``set_stream_rates`` finds no vehicle to ask, counts the rate as sent, and asks next
+    only when its 15 s wall-clock ``msg_period`` fires (mavproxy.py). Measured against the
+    fake: 4 starts in 10 missed it at 5x, 6 in 6 at 1x (the real firmware: 0 in 10); the
+    fake then sent nothing but heartbeats (status: ``MasterIn:[13]``, no position)."""
     try:
         import MAVProxy  # noqa: F401
         import pexpect
@@ -268,6 +290,7 @@ def _spawn_mavproxy(url: str, cwd):
         pytest.skip(f"MAVProxy / pexpect not installed ({exc}); pip install -e '.[test]'")
     log = open(cwd / "mavproxy.log", "w")
     argv = ["-m", "MAVProxy.mavproxy", "--master", url, "--nodtr", "--no-state", "--target-system", "1"]
+    argv += ["--streamrate", "-1"]
     return pexpect.spawn(sys.executable, argv, cwd=str(cwd), encoding="utf-8", codec_errors="replace", logfile=log), log
 
 
@@ -339,6 +362,11 @@ class MavProxySession:
         self.proc.sendline(line)
         return self.expect(patterns, timeout_s)
 
+    def start_streams(self) -> None:
+        """MAVProxy's REQUEST_DATA_STREAM (all streams) to the vehicle it has detected: a new
+        ``streamrate`` setting is sent at MAVProxy's next loop (mavproxy.py ``set_stream_rates``)."""
+        self.proc.sendline(f"set streamrate {MAVPROXY_STREAMRATE}")
+
     def skip_output(self) -> None:
         try:
             self.proc.read_nonblocking(65536, timeout=0)
@@ -355,16 +383,18 @@ def mavproxy_session(session: MavProxySession) -> dict:
     """The pilot's session, asserted as ArduCopter behaves; returns its vehicle times."""
     obs = session.observer
     _, _, link_up = session.expect(r"Detected vehicle 1:1")
+    session.start_streams()
     session.expect(r"Received \d+ parameters \(ftp\)")  # MAVFTP answered: no fallback
     _, match, shown = session.command("param show GUID_OPTIONS", r"GUID_OPTIONS\s+(\d+(?:\.\d*)?)\s*\r?\n")
     assert float(match.group(1)) == GUID_OPTIONS
     times = {"params_s": shown - link_up}
 
-    # A position (EKF on GPS), and MAVProxy's own streams carry it.
+    # A position (EKF on GPS), and MAVProxy's own streams carry it: ``status`` again, as a
+    # pilot would, until it shows a fresh one. The observer's 10 Hz sees the first fix up
+    # to one of MAVProxy's stream periods before MAVProxy does (measured: status showed
+    # time_boot_ms 9994, lat 0, read at 10.144 s), and a busy MAVProxy may lag a moment.
     assert obs.wait(lambda m: m.lat != 0, 90.0, session.skip_output), "no position"
-    _, match, _ = session.command("status", r"GLOBAL_POSITION_INT \{time_boot_ms : (\d+), lat : (-?\d+), lon : (-?\d+)")
-    assert int(match.group(2)) != 0 and obs.now_s - int(match.group(1)) / 1000.0 < 3.0
-    session.expect(r"VFR_HUD \{airspeed : \S+, groundspeed : \S+, heading : \d+, throttle : \d+, alt : ")
+    times["status_s"], times["stale_status"] = fresh_position(session)
 
     session.command("mode guided", r"GUIDED>")
     armed_at = None
@@ -386,6 +416,35 @@ def mavproxy_session(session: MavProxySession) -> dict:
     times["land_s"] = disarmed - land
     times["height_at_disarm_m"] = obs.update().relative_alt / 1000.0
     return times
+
+
+def fresh_position(session: MavProxySession) -> tuple[float, int]:
+    """``status`` until its GLOBAL_POSITION_INT has a position at most STATUS_FRESH_S old
+    when read (and VFR_HUD beside it); the vehicle time that took and the number of stale
+    answers before it. Fails after STATUS_WITHIN_S of vehicle time, never before
+    MAVPROXY_WALL_FLOOR_S of wall time."""
+    obs = session.observer
+    start = obs.now_s
+    wall_end = time.monotonic() + MAVPROXY_WALL_FLOOR_S
+    shown = []
+    while True:
+        # status lists the messages by name: HEARTBEAT (always there) after GLOBAL_POSITION_INT.
+        index, match, read_at = session.command(
+            "status",
+            [r"GLOBAL_POSITION_INT \{time_boot_ms : (\d+), lat : (-?\d+), lon : (-?\d+)", r"\d+: HEARTBEAT \{"],
+        )
+        if index == 0:
+            time_boot_s, lat = int(match.group(1)) / 1000.0, int(match.group(2))
+            session.expect(r"VFR_HUD \{airspeed : \S+, groundspeed : \S+, heading : \d+, throttle : \d+, alt : ")
+            if lat != 0 and read_at - time_boot_s < STATUS_FRESH_S:
+                return read_at - start, len(shown)
+            shown.append((read_at, time_boot_s, lat))
+        else:
+            shown.append((read_at, None, None))
+        assert obs.now_s - start < STATUS_WITHIN_S or time.monotonic() < wall_end, (
+            f"status never showed a fresh position (read at, time_boot_s, lat): {shown}"
+        )
+        obs.wait(lambda m: False, 1.0, session.skip_output)  # the next stream message
 
 
 def _assert_like_arducopter(times: dict) -> None:
