@@ -131,10 +131,12 @@ class Flight:
 
     # --- phases ---------------------------------------------------------------------------
 
-    def boot_and_arm(self, ready_text: str = "EKF3 IMU0 is using GPS") -> None:
+    def boot_and_arm(self, ready_text: str = "EKF3 IMU0 is using GPS", after_boot=None) -> None:
         for msg_id, hz in STREAMS_HZ.items():
             self.c.set_rate(msg_id, hz)
         self.run_for(math.inf, until=lambda: any(ready_text in s for s in self.c.texts), wall_timeout_s=180.0)
+        if after_boot is not None:
+            after_boot(self)
         for msg_id, hz in STREAMS_HZ.items():  # the real one resets rates it had no data for
             self.c.set_rate(msg_id, hz)
         self.arm_in_guided()
@@ -219,10 +221,13 @@ class Flight:
         self.run_for(1.0)
 
 
-def fly(client: Client, hover_guess: float, ready_text: str = "EKF3 IMU0 is using GPS") -> FlightRecord:
-    """The whole flight (about 200 s of vehicle time)."""
+def fly(
+    client: Client, hover_guess: float, ready_text: str = "EKF3 IMU0 is using GPS", after_boot=None
+) -> FlightRecord:
+    """The whole flight (about 200 s of vehicle time); ``after_boot(flight)`` once the EKF
+    is ready, before arming."""
     f = Flight(client)
-    f.boot_and_arm(ready_text)
+    f.boot_and_arm(ready_text, after_boot)
     f.set_param("SIM_WIND_DIR", 270.0)
     f.set_param("SIM_WIND_T", 1)
     f.take_off("takeoff")
@@ -264,9 +269,13 @@ from sitl.ardupilot import ArduCopterSitl  # noqa: E402
 from sitl.config import load_sitl_config  # noqa: E402
 
 FAKE_SPEEDUP = paced(10.0)
-REAL_SPEEDUP = paced(8.0)
+REAL_SPEEDUP = paced(12.0)
 """A ground station's scripted flight, no companion in the loop: the real firmware keeps
-its own pace at 8x (as the autopilot comparison flies it)."""
+its own pace at 12x (16x too, idle), and every figure below came out as at 8x."""
+REAL_BOOT_SPEEDUP = paced(20.0)
+"""The real firmware's boot, until its EKF uses GPS: the ground station only listens (and
+nothing is asserted of it); then SIM_SPEEDUP (applied from SITL's next frame,
+SIM_Aircraft.cpp) to REAL_SPEEDUP for the flight."""
 SITL_3KG = Path(__file__).resolve().parent.parent / "config" / "vehicles" / "sitl-plus-3kg.yaml"
 HOVER_GUESS = {"fake": 0.37, "real": 0.37}
 """Thrust-as-throttle hover guess of the attitude phase: SITL's 3 kg frame hovers at ~0.366."""
@@ -287,10 +296,12 @@ def record(request, tmp_path_factory):
         binary,
         tmp_path_factory.mktemp("parity"),
         {"GUID_OPTIONS": 8, "SIM_WIND_DIR": 270, "SIM_WIND_T": 1},
-        speedup=REAL_SPEEDUP,
+        speedup=REAL_BOOT_SPEEDUP,
     ).start()
     try:
-        return fly(Client(sitl.url(0)), HOVER_GUESS["real"])
+        return fly(
+            Client(sitl.url(0)), HOVER_GUESS["real"], after_boot=lambda f: f.set_param("SIM_SPEEDUP", REAL_SPEEDUP)
+        )
     finally:
         sitl.stop()
 
