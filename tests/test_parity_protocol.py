@@ -30,7 +30,8 @@ from sitl.server import FakeAutopilot
 FAKE_SPEEDUP = paced(10.0)
 BOOT_SPEEDUP = paced(2.0)
 """The real firmware's boot: its timeline is asserted event by event, and at 5x a busy
-machine let the firmware run past an event before the test looked for it."""
+machine let the firmware run past an event before the test looked for it (it waits for
+the EKF origin at PROTOCOL_SPEEDUP: nothing is asserted in between)."""
 PROTOCOL_SPEEDUP = paced(10.0)
 """The real firmware after its boot's events: what follows is counted and timed in vehicle
 time only, and no closed loop runs from the tests (SIM_SPEEDUP, which SIM_Aircraft.cpp
@@ -131,10 +132,15 @@ class Vehicle:
     def clock(self) -> Client:
         return self.links[1]
 
+    def pace(self, speedup: float) -> None:
+        """The real firmware on at ``speedup`` (the fake keeps FAKE_SPEEDUP)."""
+        if self.kind == "real":
+            assert self.clock.set_param("SIM_SPEEDUP", speedup) == pytest.approx(speedup)
+
     def boot_seen(self) -> Vehicle:
         """The boot's events are asserted: the real firmware on at PROTOCOL_SPEEDUP."""
-        if self.kind == "real" and not self.past_boot:
-            assert self.clock.set_param("SIM_SPEEDUP", PROTOCOL_SPEEDUP) == pytest.approx(PROTOCOL_SPEEDUP)
+        if not self.past_boot:
+            self.pace(PROTOCOL_SPEEDUP)
         self.past_boot = True
         return self
 
@@ -208,8 +214,10 @@ def _clients(urls) -> list[Client]:
 
 
 def _start_clock(links: list[Client]) -> list[Client]:
-    """SYSTEM_TIME on link 1, asked again until it flows: the real firmware can ACK a
-    request made before "ArduPilot Ready" and drop it."""
+    """SYSTEM_TIME on link 1 once ArduPilot is ready (the first non-BOOT HEARTBEAT there),
+    asked again until it flows: before "ArduPilot Ready" the real firmware leaves a
+    request unanswered (5 s of wall time for the ACK) or ACKs it and drops it."""
+    assert links[1].wait_heartbeat(lambda m: m.system_status != mavlink.MAV_STATE_BOOT, 30.0) is not None
     for _ in range(5):
         links[1].set_rate(mavlink.MAVLINK_MSG_ID_SYSTEM_TIME, CLOCK_HZ)
         if links[1].recv("SYSTEM_TIME", 2.0) is not None:
@@ -270,7 +278,9 @@ def test_arming_refused_without_position(booting):
     before = len(gcs.texts)
     assert gcs.command(mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1) == mavlink.MAV_RESULT_FAILED
     assert _text_after(gcs, before, lambda t: t.startswith("Arm: ")) is not None
+    booting.pace(PROTOCOL_SPEEDUP)  # nothing to see until the origin
     booting.wait_text("EKF3 IMU0 origin set")
+    booting.pace(BOOT_SPEEDUP)  # the EKF uses GPS ~20 s of vehicle time after the origin
     before = len(gcs.texts)
     assert gcs.command(mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1) == mavlink.MAV_RESULT_FAILED
     assert _text_after(gcs, before, lambda t: t == "Arm: Need Position Estimate") is not None
