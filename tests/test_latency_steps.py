@@ -29,9 +29,14 @@ LATENCY_STEPS_S = (0.05, 0.10, 0.20)
 STEP_S = 30.0
 STEADY_FROM_S = 10.0
 """Into each step: the median of the probes and the transient have settled by then."""
-SPEEDUP = paced(4.0)
+SPEEDUP = {"fake": paced(4.0), "real": paced(5.0)}
 """A stall of a busy host counts ``speed-up`` times in vehicle time, in the relay as in
-the companion: these tests measure the laws' latency, not the host's."""
+the companion: these tests measure the laws' latency, not the host's. The real firmware
+at the tier's 5x: its steady RMSE came out as at 4x (idle, 50 / 100 / 200 ms: 1.7 /
+1.7-1.8 / 2.1-2.7 cm in seven flights at 5x, 1.7 / 1.8 / 2.3 at 4x). The fake, a Python
+process beside the companion, the relay and the ground station, stays at 4x: at 5x one
+of three flights flew the 200 ms step at 7.46 cm against its 7.5 cm bound (2.2-4.6 cm in
+five flights at 4x)."""
 NO_DELAY_STEADY_M = 0.015
 """Steady RMSE of this circle on a direct link: 1.46 cm real, 1.6 cm fake (docs/method.md#latency)."""
 STEADY_BOUND_M = (0.02, 3.0 * NO_DELAY_STEADY_M, 5.0 * NO_DELAY_STEADY_M)
@@ -40,8 +45,8 @@ STEADY_BOUND_M = (0.02, 3.0 * NO_DELAY_STEADY_M, 5.0 * NO_DELAY_STEADY_M)
 mavlink = mavutil.mavlink
 
 
-def _wall(vehicle_s: float) -> float:
-    return vehicle_s / SPEEDUP * 3.0 + 60.0
+def _wall(vehicle_s: float, speedup: float) -> float:
+    return vehicle_s / speedup * 3.0 + 60.0
 
 
 @pytest.mark.parametrize("kind", AUTOPILOTS)
@@ -49,12 +54,13 @@ def test_latency_50_100_200_ms_flies_without_a_limit_cycle(kind, request, tmp_pa
     """No thrust command at a limit after the engagement, and each step's steady RMSE
     (its last 20 s, one circle period) inside its bound."""
     duration_s = STEP_S * len(LATENCY_STEPS_S)
+    speedup = SPEEDUP[kind]
     config = write_config(tmp_path, COMPANION_3KG, ALARM_3KG, {"mission": {"circle": {"duration_s": duration_s}}})
     with (
-        autopilot(kind, request, tmp_path, WIND_M_S, SPEEDUP) as ap,
+        autopilot(kind, request, tmp_path, WIND_M_S, speedup) as ap,
         MavlinkRelay(("127.0.0.1", ap.port(0)), delay_s=LATENCY_STEPS_S[0] / 2) as relay,
     ):
-        run = start_companion(tmp_path, relay.url, config, "--engage", "auto", "--mission", "circle", speedup=SPEEDUP)
+        run = start_companion(tmp_path, relay.url, config, "--engage", "auto", "--mission", "circle", speedup=speedup)
         try:
             watch = Watch(ground_station(ap, serial=1), run)
             watch.stream(mavlink.MAVLINK_MSG_ID_GLOBAL_POSITION_INT, 10.0)
@@ -65,7 +71,7 @@ def test_latency_50_100_200_ms_flies_without_a_limit_cycle(kind, request, tmp_pa
                 watch.until_time(steps_at[-1] + STEP_S)
                 relay.delay_s = latency_s / 2
                 steps_at.append(watch.t)
-            assert run.wait(timeout_s=_wall(duration_s)) == 0, run.output[-2000:]
+            assert run.wait(timeout_s=_wall(duration_s, speedup)) == 0, run.output[-2000:]
         finally:
             run.kill()
     assert relay.error is None, relay.error
