@@ -299,8 +299,10 @@ def test_parameters_by_name(vehicle):
             param_type,
             PARAM_INDEX_BY_NAME,
         ), name
-    for name in NOT_IN_4_7:
-        assert gcs.param(name, timeout_s=0.5) is None, name
+    for name in NOT_IN_4_7:  # all asked at once, each given the same 0.5 s to answer
+        gcs.mav.param_request_read_send(1, 1, name.encode(), -1)
+    reply = gcs.recv("PARAM_VALUE", 0.5, lambda m: m.param_id in NOT_IN_4_7)
+    assert reply is None, reply.param_id
 
 
 def test_parameter_set_is_echoed_on_every_active_link(vehicle):
