@@ -305,29 +305,23 @@ class SimulatedQuadrotor:
             return
         dt, first, wind = self.dt, self._steps, self.wind
         estimator = self._estimator
-        if self._air_wind is not None:
-            trace = self._trace(steps) if estimator is not None else self._no_trace
-            air_wind_physics_steps(*self._components, self.armed, steps, *self._air_wind.kernel_vectors(steps), trace)
-            self._steps = first + steps
-            if estimator is not None:
-                estimator.record_steps(first + 1, dt, trace.tolist() if COMPILED else trace)
-            return
-        if steps == 1:  # a wind of the vehicle's state in Python (the SIM_WIND_* parameter wind)
-            start = floats(self._body.state, rb.PX, rb.QW)
-            forces = self._step_force
-            forces[0], forces[1], forces[2] = wind.update(first * dt, dt, start[0:3], start[3:6])
-        elif self._fixed_profile:
-            forces = self._forces_ahead(first, steps)
-        else:
-            force_n = self._force_profile.force_n
-            forces = [c for k in range(steps) for c in force_n((first + k) * dt)]
-        if COMPILED and isinstance(forces, list):
-            forces = np.array(forces)
         trace = self._trace(steps) if estimator is not None else self._no_trace
-        physics_steps(*self._components, self.armed, forces, trace)
-        if steps > 1:  # the wind's own record of the last step, as stepping it would leave it
-            start = floats(self._state, START_POSITION, STATE_SIZE)
-            wind.update((first + steps - 1) * dt, dt, start[0:3], start[3:6])
+        if self._air_wind is not None:
+            air_wind_physics_steps(*self._components, self.armed, steps, *self._air_wind.kernel_vectors(steps), trace)
+        else:
+            if steps == 1:  # a wind of the vehicle's state in Python (the SIM_WIND_* parameter wind)
+                start = floats(self._body.state, rb.PX, rb.QW)
+                forces = self._step_force
+                forces[0], forces[1], forces[2] = wind.update(first * dt, dt, start[0:3], start[3:6])
+            elif self._fixed_profile:
+                forces = self._forces_ahead(first, steps)
+            else:
+                force_n = self._force_profile.force_n
+                forces = state_vector([c for k in range(steps) for c in force_n((first + k) * dt)])
+            physics_steps(*self._components, self.armed, forces, trace)
+            if steps > 1:  # the wind's own record of the last step, as stepping it would leave it
+                start = floats(self._state, START_POSITION, STATE_SIZE)
+                wind.update((first + steps - 1) * dt, dt, start[0:3], start[3:6])
         self._steps = first + steps
         if estimator is not None:
             estimator.record_steps(first + 1, dt, trace.tolist() if COMPILED else trace)
