@@ -35,10 +35,25 @@ TARGET_TASK_SIM_S = 120.0
 plain Python): Dask's few milliseconds per task are then under 1 % of it (``bench``
 measures 0.4-0.6 %). Batches shrink towards the end (see :func:`batches`), never below one run."""
 PROGRESS_PERIOD_S = 2.0
-WORKER_CONFIG = {"distributed.worker.profile.enabled": False}
-"""Dask's profiler samples the running task's stack every 10 ms, each time taking the GIL
-from a simulation that never releases it: off, a campaign's runs go about 10 % faster
-(``bench``, CPU time per simulated second, on 2 cores)."""
+LOCAL_CLUSTER_CONFIG = {
+    "distributed.worker.profile.enabled": False,
+    "distributed.admin.tick.interval": "1s",
+    "distributed.admin.system-monitor.interval": "5s",
+    "distributed.worker.memory.monitor-interval": "1s",
+    "distributed.scheduler.work-stealing": False,
+}
+"""Dask's housekeeping slowed down for a cluster that runs on the campaign's own cores.
+
+- Dask's profiler samples the running task's stack every 10 ms, each time taking the
+  GIL from a simulation that never releases it: off, the runs go about 10 % faster.
+- The event-loop tick (20 ms), system monitor (0.5 s) and memory monitor (0.1 s) run in
+  the workers and, for the scheduler and the nannies, in this process, which shares the
+  cores with the workers: at 1 s, 5 s and 1 s they still catch a blocked loop or a
+  leaking worker, and this process's CPU time during a campaign halves (1.7-1.9 to
+  0.9-1.3 s per 10 s on 2 cores; 6 % more simulated seconds per core, ``bench``).
+- Work stealing moves queued tasks between workers; the scheduler already holds back
+  what the workers cannot start (task queuing), so it only costs its periodic pass.
+"""
 
 
 def batches(runs: list[dict], workers: int) -> list[list[dict]]:
@@ -68,7 +83,7 @@ def batches(runs: list[dict], workers: int) -> list[list[dict]]:
 def dask_client(scheduler: str | None, workers: int | None):
     """A Dask client: on ``scheduler`` if given, else on a LocalCluster of ``workers`` processes.
 
-    The local workers run without Dask's statistical profiler (WORKER_CONFIG); a cluster
+    The local workers run with Dask's housekeeping slowed down (LOCAL_CLUSTER_CONFIG); a cluster
     given by address runs as its own configuration says (the docs: docs/architecture.md#campaigns).
     """
     import dask
@@ -82,7 +97,7 @@ def dask_client(scheduler: str | None, workers: int | None):
         return
     n = workers or os.cpu_count() or 1
     with (
-        dask.config.set(WORKER_CONFIG),  # the nannies hand the workers this configuration
+        dask.config.set(LOCAL_CLUSTER_CONFIG),  # the nannies hand the workers this configuration
         LocalCluster(
             n_workers=n,
             threads_per_worker=1,
