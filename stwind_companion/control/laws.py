@@ -130,7 +130,7 @@ class AdaptiveGains:
 class SlidingModeAxis:
     """The paper's sliding-mode laws on one axis (see the module docstring)."""
 
-    __slots__ = ("slope", "k1", "p1", "k2", "p2", "eps", "adaptive", "integral", "_sigma")
+    __slots__ = ("slope", "k1", "p1", "k2", "p2", "eps", "adaptive", "integral", "_sigma", "_magnitude", "_switched")
 
     def __init__(
         self,
@@ -144,12 +144,12 @@ class SlidingModeAxis:
     ):
         self.slope, self.k1, self.p1, self.k2, self.p2, self.eps = slope, k1, p1, k2, p2, eps
         self.adaptive = adaptive
-        self.integral = 0.0
-        self._sigma = 0.0
+        self.reset()
 
     def reset(self) -> None:
         self.integral = 0.0
-        self._sigma = 0.0
+        # sigma, |sigma| and sw(sigma) of the last command(), which advance() integrates
+        self._sigma = self._magnitude = self._switched = 0.0
         if self.adaptive is not None:
             self.adaptive.reset()
 
@@ -159,10 +159,11 @@ class SlidingModeAxis:
 
     def command(self, e_p: float, e_v: float, a_r: float, comp: float) -> float:
         sigma = e_v + self.slope * e_p
-        self._sigma = sigma
-        k1 = self.k1 if self.adaptive is None else self.adaptive.k1
         mag = abs(sigma)
-        term = k1 * mag**self.p1 * switch(sigma, self.eps) if mag > 0.0 else 0.0
+        sw = switch(sigma, self.eps) if mag > 0.0 else 0.0
+        self._sigma, self._magnitude, self._switched = sigma, mag, sw
+        k1 = self.k1 if self.adaptive is None else self.adaptive.k1
+        term = k1 * mag**self.p1 * sw if mag > 0.0 else 0.0
         return a_r - self.slope * e_v - comp - term - self.integral
 
     def initialise(self, a_now: float, e_p: float, e_v: float, a_r: float, comp: float) -> None:
@@ -175,7 +176,7 @@ class SlidingModeAxis:
         sigma = self._sigma
         k2 = self.k2 if self.adaptive is None else self.adaptive.k2
         if not frozen and sigma != 0.0:
-            self.integral += dt * k2 * abs(sigma) ** self.p2 * switch(sigma, self.eps)
+            self.integral += dt * k2 * self._magnitude**self.p2 * self._switched
         if self.adaptive is not None and not frozen:  # no gain wind-up while saturated either
             self.adaptive.advance(sigma, dt)
 
