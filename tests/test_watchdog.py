@@ -83,7 +83,9 @@ def test_watchdog_brakes_a_5s_link_cut_and_the_companion_lands(kind, request, tm
     print(f"\n{kind}: BRAKE {braked[0] - cut.began_s:.2f} s into the cut, drift over the {CUT_S:g} s cut {drift:.2f} m")
     assert drift < 2.0, drift
     landed = [t for t, mode in beats if mode == MODE_LAND]
-    assert landed and cut.ended_s <= landed[0] <= cut.ended_s + 3.0, (cut.ended_s, landed[:1])
+    # a HEARTBEAT carries no time: the watch dates it by the newest GLOBAL_POSITION_INT
+    # (10 Hz), up to a period before it was sent
+    assert landed and cut.ended_s - 0.1 <= landed[0] <= cut.ended_s + 3.0, (cut.ended_s, landed[:1])
     texts = [e["text"] for e in run.events()]
     assert any(t.startswith("companion watchdog on the autopilot: mode 17") for t in texts), texts
     assert run.summary["outcome"].startswith("landed"), run.summary
