@@ -4,8 +4,9 @@
   from a real closed-loop run (so the laws take their real branches);
 - the in-process simulator's speed as a multiple of real time (paper-circle, 5 N), with
   the plant compiled (numba, the ``campaign`` extra) and in plain Python, and the
-  campaign engine's per core against the plain-Python single run, with Dask's overhead
-  per run (with the ``campaign`` extra installed; :mod:`stwind_companion.campaign.bench`);
+  campaign engine's per core against the plain-Python single run (in rounds, each against
+  the reference measured just before it), with Dask's overhead per run (with the
+  ``campaign`` extra installed; :mod:`stwind_companion.campaign.bench`);
 - the companion's loop latency, telemetry received -> setpoint sent, over loopback
   (:func:`stwind_companion.app.latency.measure_loop_latency`);
 - ``replay`` speed in seconds per minute of flight, on the given logs (default: the
@@ -18,7 +19,6 @@ from __future__ import annotations
 import importlib.util
 import json
 import logging
-import math
 import sys
 import time
 from pathlib import Path
@@ -100,26 +100,33 @@ def bench_controllers(config, samples: int) -> dict:
 
 
 def bench_simulator(config, sim_seconds: float = 40.0, repeats: int = 3) -> dict:
-    """The 40 s paper circle in 5 N, the fastest of ``repeats`` runs after a 1 s one that
-    pays the imports and the compiled kernels' loading (a campaign pays them once per worker)."""
+    """The 40 s paper circle in 5 N flown ``repeats`` times after a 1 s flight that pays the
+    imports and the compiled kernels' loading (a campaign pays them once per worker).
+
+    ``real_time_factor`` is over all the repeats, as a campaign's figure is over all its
+    runs: on a machine whose speed moves from one second to the next the fastest repeat
+    (``fastest_real_time_factor``) reads 15-35 % above what the runs sustain."""
     from stwind_companion.simulation import get_scenario, run_scenario
 
     def fly(seconds: float) -> None:
         run_scenario(config, get_scenario("paper-circle"), "sta-observer", wind_n=5.0, duration_s=seconds)
 
     fly(1.0)
-    wall = cpu = math.inf
+    walls = []
+    c0 = time.process_time()
     for _ in range(repeats):
-        t0, c0 = time.perf_counter(), time.process_time()
+        t0 = time.perf_counter()
         fly(sim_seconds)
-        wall, cpu = min(wall, time.perf_counter() - t0), min(cpu, time.process_time() - c0)
+        walls.append(time.perf_counter() - t0)
     # the CPU time too: on shared cores the wall time also counts other processes' turns
+    cpu = time.process_time() - c0
     return {
-        "sim_seconds": sim_seconds,
-        "wall_seconds": wall,
-        "real_time_factor": sim_seconds / wall,
+        "sim_seconds": sim_seconds * repeats,
+        "wall_seconds": sum(walls),
+        "real_time_factor": sim_seconds * repeats / sum(walls),
+        "fastest_real_time_factor": sim_seconds / min(walls),
         "cpu_seconds": cpu,
-        "sim_s_per_cpu_s": sim_seconds / cpu,
+        "sim_s_per_cpu_s": sim_seconds * repeats / cpu,
     }
 
 
@@ -136,12 +143,11 @@ def main(args) -> int:
     log.info("timing the in-process simulator")
     result["simulator"] = bench_simulator(config)
     if importlib.util.find_spec("dask") is not None:
-        from stwind_companion.campaign.bench import bench_campaign, bench_plain_python_simulator
+        from stwind_companion.campaign.bench import ROUNDS, PlainPythonSimulator, bench_campaign
 
-        log.info("timing the in-process simulator with the plant in plain Python")
-        result["simulator_plain_python"] = bench_plain_python_simulator()
-        log.info("timing the campaign engine on a LocalCluster")
-        result["campaign"] = bench_campaign(result["simulator_plain_python"])
+        log.info("timing the campaign engine on a LocalCluster against the plant in plain Python, %d rounds", ROUNDS)
+        with PlainPythonSimulator() as plain_python:
+            result["campaign"] = bench_campaign(plain_python)
     log.info("timing the loop latency over loopback (%d setpoints)", args.latency_samples)
     from stwind_companion.app.latency import measure_loop_latency
 
@@ -161,18 +167,23 @@ def main(args) -> int:
         print(f"{name:<22}{r['median_us']:>12.2f}{r['p99_us']:>12.2f}")
     s = result["simulator"]
     print(
-        f"simulator: {s['sim_seconds']:.0f} s simulated in {s['wall_seconds']:.2f} s wall = {s['real_time_factor']:.1f}x real time"
+        f"simulator: {s['sim_seconds']:.0f} s simulated in {s['wall_seconds']:.2f} s wall = {s['real_time_factor']:.1f}x real time "
+        f"(the fastest circle {s['fastest_real_time_factor']:.1f}x)"
     )
     if "campaign" in result:
-        p, c = result["simulator_plain_python"], result["campaign"]
-        print(f"simulator, plant in plain Python: {p['real_time_factor']:.1f}x real time")
+        c = result["campaign"]
+        for i, r in enumerate(c["rounds"], 1):
+            print(
+                f"campaign round {i}: {r['runs']} runs on {r['workers']} workers, {r['sim_s_per_wall_s_per_core']:.1f} simulated s "
+                f"per wall s per core against {r['single_run_sim_s_per_wall_s']:.1f} for the single run in plain Python = "
+                f"{r['ratio']:.2f}x; per CPU second {r['sim_s_per_cpu_s']:.1f} against {r['single_run_sim_s_per_cpu_s']:.1f} = {r['cpu_ratio']:.2f}x"
+            )
         print(
-            f"campaign engine: {c['runs']} runs on {c['workers']} workers, {c['sim_s_per_wall_s_per_core']:.1f} simulated s per wall s "
-            f"per core ({c['run_sim_s_per_wall_s']:.1f} inside the runs; workers prepared in {c['worker_prepare_seconds']:.1f} s) "
-            f"= {c['ratio']:.2f}x the plain-Python single run; Dask overhead {c['dask_overhead_per_run_percent']:.1f} % of a run "
+            f"campaign engine (median round): {c['ratio']:.2f}x the plain-Python single run per core "
+            f"({c['run_sim_s_per_wall_s']:.1f} simulated s per wall s inside the runs; workers prepared in "
+            f"{c['worker_prepare_seconds']:.1f} s); Dask overhead {c['dask_overhead_per_run_percent']:.1f} % of a run "
             f"({1e3 * c['dask_overhead_per_run_seconds']:.1f} ms, idle tail included; "
-            f"{c['dask_own_overhead_per_run_percent']:.1f} % between and around tasks); per CPU second (other load aside) "
-            f"{c['sim_s_per_cpu_s']:.1f} against {p['sim_s_per_cpu_s']:.1f} = {c['cpu_ratio']:.2f}x"
+            f"{c['dask_own_overhead_per_run_percent']:.1f} % between and around tasks)"
         )
     for kind, r in result["loop_latency"].items():
         if isinstance(r, dict) and "median_us" in r:

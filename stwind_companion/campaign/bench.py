@@ -10,6 +10,12 @@ the simulator as it ran before the plant had compiled kernels (the same operatio
 same results); the compiled single run is reported beside it. Their ratio is the
 engine's gain per core.
 
+The machine's speed can move by tens of percent between one measurement and the next
+(a shared 2-core VM), so the ratio is taken in ROUNDS rounds on the same cluster, each
+against the reference measured just before and just after it by the same reference
+process; the figures are the round with the median ratio, and every round is listed. Both
+sides are sustained rates: the reference over its 3 circles, the campaign over its runs.
+
 Dask's overhead per run, as a percentage of a run's mean time, two ways: all of the
 workers' time from the first task submitted to the last result that is not spent inside
 runs (scheduling, transfer, result handling, and the idle tail while the last batches
@@ -24,11 +30,13 @@ it) against the reference's.
 from __future__ import annotations
 
 import json
+import logging
 import os
 import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Callable
 
 from dask.distributed import get_task_stream
 
@@ -36,28 +44,58 @@ from stwind_companion.campaign.engine import dask_client, run_campaign
 from stwind_companion.campaign.simrun import prepare_worker
 from stwind_companion.campaign.spec import load_campaign
 
+log = logging.getLogger(__name__)
+
 RUN_S = 40.0
 RUNS_PER_WORKER = 25
 """25 circles per worker (about 5 s): with 10 the start and the last batches' uneven end
 were 5-8 % of the campaign's wall time, which a real campaign of hundreds of runs does not pay."""
 
+ROUNDS = 3
+
 _PLAIN_PYTHON_SINGLE_RUN = """
 import json
+import sys
 from stwind_companion.bench import bench_simulator
 from stwind_companion.config import load_config
 from sitl.plant import jit
 assert not jit.COMPILED
-print(json.dumps(bench_simulator(load_config(None))))
+config = load_config(None)
+sim_seconds, repeats = float(sys.argv[1]), int(sys.argv[2])
+for _ in sys.stdin:
+    print(json.dumps(bench_simulator(config, sim_seconds, repeats)), flush=True)
 """
 
 
-def bench_plain_python_simulator() -> dict:
-    """:func:`~stwind_companion.bench.bench_simulator` in a child process with the plant in plain Python."""
-    env = dict(os.environ, NUMBA_DISABLE_JIT="1")
-    out = subprocess.run(
-        [sys.executable, "-c", _PLAIN_PYTHON_SINGLE_RUN], env=env, check=True, capture_output=True, text=True
-    )
-    return json.loads(out.stdout.strip().splitlines()[-1])
+class PlainPythonSimulator:
+    """:func:`~stwind_companion.bench.bench_simulator` with the plant in plain Python, in a
+    child process started once and measured on each call (a context manager)."""
+
+    def __init__(self, sim_seconds: float = RUN_S, repeats: int = 3):
+        self.sim_seconds, self.repeats = sim_seconds, repeats
+
+    def __enter__(self) -> PlainPythonSimulator:
+        env = dict(os.environ, NUMBA_DISABLE_JIT="1")
+        self._child = subprocess.Popen(
+            [sys.executable, "-c", _PLAIN_PYTHON_SINGLE_RUN, str(self.sim_seconds), str(self.repeats)],
+            env=env,
+            stdin=subprocess.PIPE,
+            stdout=subprocess.PIPE,
+            text=True,
+        )
+        return self
+
+    def __call__(self) -> dict:
+        self._child.stdin.write("\n")
+        self._child.stdin.flush()
+        line = self._child.stdout.readline()
+        if not line:
+            raise RuntimeError(f"the plain-Python reference process ended (exit code {self._child.wait()})")
+        return json.loads(line)
+
+    def __exit__(self, *exc) -> None:
+        self._child.stdin.close()
+        self._child.wait(timeout=30)
 
 
 def _cpu_seconds(client) -> float:
@@ -80,10 +118,16 @@ def _task_seconds(stream: list[dict]) -> tuple[float, float]:
 
 
 def bench_campaign(
-    single_run: dict, workers: int | None = None, runs_per_worker: int = RUNS_PER_WORKER, run_s: float = RUN_S
+    reference: Callable[[], dict],
+    rounds: int = ROUNDS,
+    workers: int | None = None,
+    runs_per_worker: int = RUNS_PER_WORKER,
+    run_s: float = RUN_S,
 ) -> dict:
-    """The engine's figures against ``single_run`` (the reference, as
-    :func:`~stwind_companion.bench.bench_simulator` gives it)."""
+    """The engine's figures against ``reference()`` (the single run, as
+    :func:`~stwind_companion.bench.bench_simulator` gives it), called before the first
+    round and after each: the round with the median ratio, with ``rounds`` listing every
+    round's figures."""
     workers = workers or os.cpu_count() or 1
     data = {
         "name": "bench",
@@ -92,10 +136,43 @@ def bench_campaign(
         "grid": {"duration_s": run_s, "wind_direction_deg": {"from": 0, "to": 300, "steps": runs_per_worker * workers}},
     }
     campaign = load_campaign("<bench>", data=data)
-    with tempfile.TemporaryDirectory(prefix="stwind-bench-campaign-") as out, dask_client(None, workers) as client:
+    with dask_client(None, workers) as client:
         t0 = time.perf_counter()
         client.run(prepare_worker)
         prepare_s = time.perf_counter() - t0
+        references = [reference()]
+        per_round = []
+        for i in range(rounds):
+            figures = _campaign_round(client, campaign)
+            references.append(reference())
+            figures.update(_against(figures, references[-2:]))
+            log.info(
+                "bench round %d/%d: ratio %.2f (per CPU second %.2f)",
+                i + 1,
+                rounds,
+                figures["ratio"],
+                figures["cpu_ratio"],
+            )
+            per_round.append(figures)
+    median = sorted(per_round, key=lambda r: r["ratio"])[(rounds - 1) // 2]
+    return {**median, "worker_prepare_seconds": prepare_s, "rounds": per_round}
+
+
+def _against(figures: dict, references: list[dict]) -> dict:
+    """The round's ratios against the mean of the references measured just before and
+    just after it (a drift of the machine's speed over the round cancels to first order)."""
+    wall = sum(r["real_time_factor"] for r in references) / len(references)
+    cpu = sum(r["sim_s_per_cpu_s"] for r in references) / len(references)
+    return {
+        "single_run_sim_s_per_wall_s": wall,
+        "ratio": figures["sim_s_per_wall_s_per_core"] / wall,
+        "single_run_sim_s_per_cpu_s": cpu,
+        "cpu_ratio": figures["sim_s_per_cpu_s"] / cpu,
+    }
+
+
+def _campaign_round(client, campaign) -> dict:
+    with tempfile.TemporaryDirectory(prefix="stwind-bench-campaign-") as out:
         cpu0 = _cpu_seconds(client)
         with get_task_stream(client) as stream:
             summary = run_campaign(campaign, out, scheduler=client.scheduler.address)
@@ -112,7 +189,6 @@ def bench_campaign(
         "sim_seconds": s["sim_s"],
         "wall_seconds": summary["wall_s"],
         "compute_wall_seconds": s["compute_wall_s"],
-        "worker_prepare_seconds": prepare_s,
         "sim_s_per_wall_s_per_core": per_core,
         "busy_fraction": s["busy_fraction"],
         # inside the runs alone: below the single run's, the cores were shared (other load)
@@ -121,10 +197,6 @@ def bench_campaign(
         "dask_overhead_per_run_seconds": overhead_per_run,
         "dask_overhead_per_run_percent": 100.0 * overhead_per_run / (run_wall / s["runs"]),
         "dask_own_overhead_per_run_percent": 100.0 * (tasks[0] - run_wall + tasks[1]) / run_wall,
-        "single_run_sim_s_per_wall_s": single_run["real_time_factor"],
-        "ratio": per_core / single_run["real_time_factor"],
         "cpu_seconds": cpu,
         "sim_s_per_cpu_s": s["sim_s"] / cpu,
-        "single_run_sim_s_per_cpu_s": single_run["sim_s_per_cpu_s"],
-        "cpu_ratio": s["sim_s"] / cpu / single_run["sim_s_per_cpu_s"],
     }
