@@ -159,12 +159,10 @@ class SlidingModeAxis:
 
     def command(self, e_p: float, e_v: float, a_r: float, comp: float) -> float:
         sigma = e_v + self.slope * e_p
-        mag = abs(sigma)
-        sw = switch(sigma, self.eps) if mag > 0.0 else 0.0
+        mag, sw = abs(sigma), switch(sigma, self.eps)  # sw(0) = 0: no term at sigma = 0
         self._sigma, self._magnitude, self._switched = sigma, mag, sw
         k1 = self.k1 if self.adaptive is None else self.adaptive.k1
-        term = k1 * mag**self.p1 * sw if mag > 0.0 else 0.0
-        return a_r - self.slope * e_v - comp - term - self.integral
+        return a_r - self.slope * e_v - comp - k1 * mag**self.p1 * sw - self.integral
 
     def initialise(self, a_now: float, e_p: float, e_v: float, a_r: float, comp: float) -> None:
         """Restart with the integral that makes this sample's command ``a_now`` (what the
