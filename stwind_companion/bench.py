@@ -5,7 +5,7 @@
 - the in-process simulator's speed as a multiple of real time (paper-circle, 5 N), with
   the plant compiled (numba, the ``campaign`` extra) and in plain Python, and the
   campaign engine's per core against the plain-Python single run (in rounds, each against
-  the reference measured just before it), with Dask's overhead per run (with the
+  the reference measured just before and just after it), with Dask's overhead per run (with the
   ``campaign`` extra installed; :mod:`stwind_companion.campaign.bench`);
 - the companion's loop latency, telemetry received -> setpoint sent, over loopback
   (:func:`stwind_companion.app.latency.measure_loop_latency`);

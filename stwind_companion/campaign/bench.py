@@ -52,6 +52,7 @@ RUNS_PER_WORKER = 25
 were 5-8 % of the campaign's wall time, which a real campaign of hundreds of runs does not pay."""
 
 ROUNDS = 3
+"""Campaign rounds per ``bench``, each between two reference measurements (the median is reported)."""
 
 _PLAIN_PYTHON_SINGLE_RUN = """
 import json
