@@ -161,9 +161,9 @@ def _circle_errors(samples, circle):
 
 
 def _fly_circle(fa, c, on_sample=None):
-    """Position targets with velocity and acceleration feed-forward at 25 Hz, 40 s."""
+    """Position targets with velocity and acceleration feed-forward, one per
+    LOCAL_POSITION_NED (the caller requests it at 25 Hz), 40 s."""
     circle = Circle(origin_ned=(0.0, 0.0, -2.0))
-    assert c.set_rate(mavlink.MAVLINK_MSG_ID_LOCAL_POSITION_NED, 25) == mavlink.MAV_RESULT_ACCEPTED
 
     def setpoint(t, msg):
         if on_sample is not None:
@@ -178,6 +178,7 @@ def test_paper_circle_spec_scenario_5n_ramp(capsys):
     """paper-circle (docs/method.md#scenarios-and-metrics): 5 N along +y ramped in over 2 s from t = 5 s (force wind)."""
     with FakeAutopilot(fast_config(), ["udpin:127.0.0.1:0"], lockstep=True, airborne=True) as fa:
         c = Client(fa.port)
+        assert c.set_rate(mavlink.MAVLINK_MSG_ID_LOCAL_POSITION_NED, 25) == mavlink.MAV_RESULT_ACCEPTED
         started = []
 
         def ramp(t):
@@ -218,10 +219,20 @@ def _native_circle(wind_m_s: float) -> tuple[float, dict]:
             c = Client(fa.port)
             assert c.set_rate(mavlink.MAVLINK_MSG_ID_LOCAL_POSITION_NED, 25) == mavlink.MAV_RESULT_ACCEPTED
             hold = Circle(radius_m=0.0, origin_ned=(0.0, 0.0, -2.0))
-            fly(c, 10.0, lambda t, m: c.position(hold.reference(t)))
-            tilt = math.degrees(frames.tilt_angle(fa.plant.truth.roll, fa.plant.truth.pitch))
+            held = []
+
+            def hold_and_measure(t, m):
+                if t >= 10.0:  # the last sample: the vehicle waits for this answer, read it now
+                    truth = fa.call(lambda: fa.plant.truth)
+                    held.append(math.degrees(frames.tilt_angle(truth.roll, truth.pitch)))
+                c.position(hold.reference(t))
+
+            fly(c, 10.0, hold_and_measure)
+            tilt = held[0]
             _CIRCLES[wind_m_s] = (tilt, _fly_circle(fa, c))
             c.close()
+        # every sample answered: the flight is the same on any machine, at any load
+        assert fa.lockstep_timeouts == 0
     return _CIRCLES[wind_m_s]
 
 
