@@ -45,6 +45,8 @@ def test_campaign_figures_follow_from_the_runs():
         **min(c["rounds"], key=lambda r: r["ratio"]),
         "rounds": c["rounds"],
         "worker_prepare_seconds": c["worker_prepare_seconds"],
+        # the local workers run the plant and the controller core compiled
+        "workers_compiled": {"plant_compiled": True, "controller_compiled": True},
     }
     assert (c["runs"], c["workers"]) == (4, 2)
     assert c["sim_seconds"] == pytest.approx(4 * 3.0, abs=0.05)  # each run's last row is at 3 s

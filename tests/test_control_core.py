@@ -1,6 +1,7 @@
 """Unit tests of the controller core: observer, laws, mapping, limits."""
 
 import math
+import random
 import typing
 
 import pytest
@@ -220,3 +221,68 @@ def test_only_observer_controllers_report_a_wind_estimate():
         else:
             assert ctl.wind_force_estimate_n == (0.0, 0.0)
     assert state.is_finite()
+
+
+class _Delegating:
+    """A law that is not a built-in one (so the controller calls its methods, one by one)
+    doing what a built-in law does."""
+
+    def __init__(self, law):
+        self.law = law
+
+    @property
+    def sigma(self):
+        return self.law.sigma
+
+    def reset(self):
+        self.law.reset()
+
+    def command(self, e_p, e_v, a_r, comp):
+        return self.law.command(e_p, e_v, a_r, comp)
+
+    def initialise(self, a_now, e_p, e_v, a_r, comp):
+        self.law.initialise(a_now, e_p, e_v, a_r, comp)
+
+    def advance(self, dt, frozen):
+        self.law.advance(dt, frozen)
+
+
+@pytest.mark.parametrize("name", CONTROLLERS.names())
+def test_the_one_call_cycle_of_the_built_in_laws_is_the_cycle_through_their_methods(name):
+    """The built-in laws are stepped by one kernel call (compiled where numba is); a law of
+    one's own through its methods. The same laws both ways give the same commands, bit for
+    bit, through saturation, gaps and repeated samples."""
+    from stwind_companion.control.controllers import OuterLoopController
+
+    def build(wrap):
+        ref = make_controller(name, CFG)
+        laws = [(_Delegating(law) if wrap else law) for law in (ref.x_law, ref.y_law, ref.z_law)]
+        ctl = OuterLoopController(name, CFG, *laws, observer=ref.observer, use_observer=ref.use_observer)
+        assert (ctl._tables is None) == wrap
+        return ctl
+
+    one_call, by_methods = build(False), build(True)
+    rng = random.Random(7)
+    start = VehicleState(0.0, (0.3, -0.2, -2.0), (0.1, 0.0, 0.0), 0.05, -0.03, 0.2)
+    ref = Reference((0.0, 0.0, -2.0))
+    for ctl in (one_call, by_methods):
+        ctl.engage(start, ref, 10.0)
+    t, saturated = 0.0, 0
+    for k in range(600):
+        dt = rng.choice((0.01, 0.01, 0.02, 0.0, 0.7))  # gaps and repeated samples too
+        t += dt
+        big = 3.0 if k % 50 < 5 else 0.3  # pushed into the tilt and thrust limits at times
+        state = VehicleState(
+            t,
+            tuple(rng.gauss(0.0, big) for _ in "xyz"),
+            tuple(rng.gauss(0.0, big) for _ in "xyz"),
+            rng.gauss(0.0, 0.1),
+            rng.gauss(0.0, 0.1),
+            rng.gauss(0.0, 1.0),
+        )
+        ref_k = Reference((0.0, 0.0, -2.0), (0.5, 0.0, 0.0), (0.0, 0.2, 0.0), 0.3)
+        a, b = one_call.update(state, ref_k, dt), by_methods.update(state, ref_k, dt)
+        assert a == b, (k, a, b)
+        saturated += a.diagnostics["tilt_saturated"] > 0.0
+    assert saturated > 10
+    assert one_call.wind_force_estimate_n == by_methods.wind_force_estimate_n

@@ -3,12 +3,13 @@
 Simulated seconds per wall second per core. The engine: the paper circle (40 s, as the
 single run) flown as a campaign on a LocalCluster of one worker per core, from the first
 task submitted to the last result, after each worker has imported the simulator and
-loaded its compiled kernels (:func:`~stwind_companion.campaign.simrun.prepare_worker`,
-timed apart: a campaign pays it once per worker). The reference: the single-run
-simulator with the plant in plain Python (``NUMBA_DISABLE_JIT=1``, in a child process),
-the simulator as it ran before the plant had compiled kernels (the same operations, the
-same results); the compiled single run is reported beside it. Their ratio is the
-engine's gain per core.
+loaded its compiled kernels, the plant's and the controller core's
+(:func:`~stwind_companion.campaign.simrun.prepare_worker`, timed apart: a campaign pays
+it once per worker). The reference: the single-run simulator in plain Python
+(``NUMBA_DISABLE_JIT=1``, in a child process), the simulator as it ran before it had
+compiled kernels (the same operations, the same results, at the same speed); the single
+run with the plant compiled (the controller core is not, in ``bench``'s own process) is
+reported beside it. Their ratio is the engine's gain per core.
 
 The machine's speed can move by tens of percent between one measurement and the next
 (a shared 2-core VM), so the ratio is taken in ROUNDS rounds on the same cluster, each
@@ -60,7 +61,8 @@ import sys
 from stwind_companion.bench import bench_simulator
 from stwind_companion.config import load_config
 from sitl.plant import jit
-assert not jit.COMPILED
+from stwind_companion.control import jit as control_jit
+assert not jit.COMPILED and not control_jit.COMPILED
 config = load_config(None)
 sim_seconds, repeats = float(sys.argv[1]), int(sys.argv[2])
 for _ in sys.stdin:
@@ -139,8 +141,9 @@ def bench_campaign(
     campaign = load_campaign("<bench>", data=data)
     with dask_client(None, workers) as client:
         t0 = time.perf_counter()
-        client.run(prepare_worker)
+        compiled = client.run(prepare_worker)
         prepare_s = time.perf_counter() - t0
+        log.info("workers' kernels: %s", sorted({tuple(sorted(c.items())) for c in compiled.values()}))
         references = [reference()]
         per_round = []
         for i in range(rounds):
@@ -156,7 +159,8 @@ def bench_campaign(
             )
             per_round.append(figures)
     median = sorted(per_round, key=lambda r: r["ratio"])[(rounds - 1) // 2]
-    return {**median, "worker_prepare_seconds": prepare_s, "rounds": per_round}
+    kernels = {k: all(c[k] for c in compiled.values()) for k in ("plant_compiled", "controller_compiled")}
+    return {**median, "worker_prepare_seconds": prepare_s, "workers_compiled": kernels, "rounds": per_round}
 
 
 def _against(figures: dict, references: list[dict]) -> dict:

@@ -25,6 +25,7 @@ import numpy as np
 from stwind_companion.campaign import table
 from stwind_companion.campaign.simrun import OUTCOMES, run_batch
 from stwind_companion.campaign.spec import Campaign
+from stwind_companion.control.jit import COMPILE_ENV
 
 log = logging.getLogger(__name__)
 
@@ -83,8 +84,10 @@ def batches(runs: list[dict], workers: int) -> list[list[dict]]:
 def dask_client(scheduler: str | None, workers: int | None):
     """A Dask client: on ``scheduler`` if given, else on a LocalCluster of ``workers`` processes.
 
-    The local workers run with Dask's housekeeping slowed down (LOCAL_CLUSTER_CONFIG); a cluster
-    given by address runs as its own configuration says (the docs: docs/architecture.md#campaigns).
+    The local workers run with Dask's housekeeping slowed down (LOCAL_CLUSTER_CONFIG) and
+    with the controller core's kernels compiled (``STWIND_COMPILE=1``); a cluster given by
+    address runs as its own configuration and environment say (the docs:
+    docs/architecture.md#campaigns).
     """
     import dask
     from dask.distributed import Client, LocalCluster
@@ -105,6 +108,7 @@ def dask_client(scheduler: str | None, workers: int | None):
             host="127.0.0.1",
             dashboard_address="127.0.0.1:0",
             worker_dashboard_address=None,
+            env={COMPILE_ENV: "1"},  # the controller core compiled too (control/jit.py)
         ) as cluster,
         Client(cluster) as client,
     ):

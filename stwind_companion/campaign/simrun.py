@@ -208,9 +208,14 @@ def run_one(params: dict, overrides: dict) -> dict:
     return row
 
 
-def prepare_worker() -> None:
-    """Import the simulator and load (or compile) the plant's kernels: a short run, not recorded."""
+def prepare_worker() -> dict:
+    """Import the simulator and load (or compile) the kernels: a short run, not recorded;
+    which kernels this process compiled (the controller core's where ``STWIND_COMPILE=1``)."""
+    from sitl.plant import jit as plant_jit
+    from stwind_companion.control import jit as control_jit
+
     run_scenario(load_config(None), get_scenario("hover"), "pid", duration_s=0.1)
+    return {"plant_compiled": plant_jit.COMPILED, "controller_compiled": control_jit.COMPILED}
 
 
 def run_batch(runs: list[dict], overrides: dict) -> list[dict]:

@@ -28,8 +28,25 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
-from stwind_companion.control.laws import AdaptiveGains, Law, PidAxis, SlidingModeAxis
-from stwind_companion.control.observer import WindObserver, thrust_acceleration_xy
+from stwind_companion.control.jit import kernel, state_vector, table
+from stwind_companion.control.laws import (
+    BUILT_IN_LAWS,
+    SIGMA,
+    AdaptiveGains,
+    Law,
+    PidAxis,
+    SlidingModeAxis,
+    law_advance,
+    law_command,
+)
+from stwind_companion.control.observer import (
+    Z1,
+    SuperTwistingDifferentiator,
+    WindObserver,
+    deadband_compensation,
+    differentiator_update,
+    thrust_acceleration_xy,
+)
 from stwind_companion.control.types import (
     MAX_GAP_S,
     MIN_THRUST_COSINE,
@@ -45,6 +62,7 @@ PREDICTION_STEP_S = 0.005
 """Integration step of the latency prediction (s)."""
 
 
+@kernel
 def thrust_axis_xy(
     a_x: float, a_y: float, thrust_n: float, mass_kg: float, sin_angle_max: float
 ) -> tuple[float, float, bool]:
@@ -53,7 +71,7 @@ def thrust_axis_xy(
     clipping an axis (docs/method.md#tilt-limit). Returns (u_x, u_y, saturated)."""
     k = -mass_kg / thrust_n
     u_x, u_y = k * a_x, k * a_y
-    norm = math.hypot(u_x, u_y)
+    norm = math.sqrt(u_x * u_x + u_y * u_y)  # not hypot: numba's and Python's differ in the last bit
     saturated = norm > sin_angle_max
     if saturated:
         s = sin_angle_max / norm
@@ -61,6 +79,7 @@ def thrust_axis_xy(
     return u_x, u_y, saturated
 
 
+@kernel
 def attitude_from_thrust_axis(u_x: float, u_y: float, yaw: float) -> tuple[float, float]:
     """(roll_r, pitch_r) whose thrust axis has horizontal part (u_x, u_y) at ``yaw``:
     phi_r = asin(S psi u_x - C psi u_y), theta_r = asin((C psi u_x + S psi u_y) / C phi_r)."""
@@ -70,6 +89,7 @@ def attitude_from_thrust_axis(u_x: float, u_y: float, yaw: float) -> tuple[float
     return roll, pitch
 
 
+@kernel
 def _unit_clamp(x: float) -> float:
     """x clamped to [-1, 1] (asin's and acos's domain against rounding)."""
     return -1.0 if x < -1.0 else (1.0 if x > 1.0 else x)
@@ -83,6 +103,7 @@ def tilt_limited_attitude(
     return (*attitude_from_thrust_axis(u_x, u_y, yaw), saturated)
 
 
+@kernel
 def limit_axis_step(
     u_prev: tuple[float, float], u: tuple[float, float], max_angle_rad: float
 ) -> tuple[float, float, bool]:
@@ -90,8 +111,8 @@ def limit_axis_step(
     vectors, upper hemisphere) by at most ``max_angle_rad``: (u_x, u_y, limited)."""
     x0, y0 = u_prev
     x1, y1 = u
-    z0 = math.sqrt(max(0.0, 1.0 - x0**2 - y0**2))
-    z1 = math.sqrt(max(0.0, 1.0 - x1**2 - y1**2))
+    z0 = math.sqrt(max(0.0, 1.0 - x0 * x0 - y0 * y0))
+    z1 = math.sqrt(max(0.0, 1.0 - x1 * x1 - y1 * y1))
     angle = math.acos(_unit_clamp(x0 * x1 + y0 * y1 + z0 * z1))
     if angle <= max_angle_rad:
         return x1, y1, False
@@ -99,6 +120,80 @@ def limit_axis_step(
     s = math.sin(angle)
     w0, w1 = math.sin(angle - max_angle_rad) / s, math.sin(max_angle_rad) / s
     return w0 * x0 + w1 * x1, w0 * y0 + w1 * y1, True
+
+
+# the controller's parameter vector, then its state vector
+(
+    _MASS,
+    _THRUST_MIN,
+    _THRUST_MAX,
+    _SIN_ANGLE_MAX,
+    _TILT_RATE_MAX,
+    _THRUST_RATE_MAX,
+    _DEADBAND,
+    _OBSERVED,
+    _COMPENSATED,
+) = range(9)
+_LAST_THRUST, _AXIS_X, _AXIS_Y, _HAS_AXIS = range(4)
+
+
+@kernel
+def shape_thrust(par, st, a_z: float, roll_m: float, pitch_m: float, dt_shape: float) -> tuple[float, bool]:
+    """a_z command -> T = m (g - a_z) / (c phi c theta) on the measured angles (paper eqs.
+    19-29), clamped to the limits and to the thrust rate: (thrust N, saturated)."""
+    cc = max(MIN_THRUST_COSINE, math.cos(roll_m) * math.cos(pitch_m))
+    thrust_raw = par[_MASS] * (GRAVITY_M_S2 - a_z) / cc
+    thrust = min(par[_THRUST_MAX], max(par[_THRUST_MIN], thrust_raw))
+    if st[_HAS_AXIS] != 0.0:
+        last, step = st[_LAST_THRUST], par[_THRUST_RATE_MAX] * dt_shape
+        thrust = min(last + step, max(last - step, thrust))
+    return thrust, thrust != thrust_raw
+
+
+@kernel
+def shape_axis(par, st, a_x: float, a_y: float, thrust: float, yaw_r: float, dt_shape: float):
+    """Horizontal command (paper eqs. 38-50) -> the tilt-limited, rate-limited thrust axis
+    -> (roll_r, pitch_r, saturated); the axis and ``thrust`` are kept for the next cycle."""
+    u_x, u_y, saturated = thrust_axis_xy(a_x, a_y, thrust, par[_MASS], par[_SIN_ANGLE_MAX])
+    if st[_HAS_AXIS] != 0.0:
+        u_x, u_y, rate_limited = limit_axis_step((st[_AXIS_X], st[_AXIS_Y]), (u_x, u_y), par[_TILT_RATE_MAX] * dt_shape)
+        saturated = saturated or rate_limited
+    st[_AXIS_X], st[_AXIS_Y], st[_HAS_AXIS], st[_LAST_THRUST] = u_x, u_y, 1.0, thrust
+    roll_r, pitch_r = attitude_from_thrust_axis(u_x, u_y, yaw_r)
+    return roll_r, pitch_r, saturated
+
+
+@kernel
+def built_in_cycle(
+    params, states,
+    e_px: float, e_py: float, e_pz: float, e_vx: float, e_vy: float, e_vz: float,
+    a_rx: float, a_ry: float, a_rz: float, vx: float, vy: float,
+    roll_m: float, pitch_m: float, yaw_m: float, yaw_r: float, dt_int: float, dt_shape: float,
+):  # fmt: skip
+    """:meth:`OuterLoopController._cycle` for three built-in laws, on the parameter and
+    state vectors of the x, y, z laws, the observer's x, y axes and the controller (the
+    rows of ``params`` and ``states``): one call (compiled where numba is installed)
+    instead of a dozen. (Without an observer its rows are zeros: F_hat = (0, 0).)"""
+    xp, yp, zp, ox_par, oy_par, par = params[0], params[1], params[2], params[3], params[4], params[5]
+    xs, ys, zs, ox_state, oy_state, st = states[0], states[1], states[2], states[3], states[4], states[5]
+    comp_x = comp_y = 0.0
+    if par[_OBSERVED] != 0.0:
+        a_thr_x, a_thr_y = thrust_acceleration_xy(st[_LAST_THRUST], par[_MASS], roll_m, pitch_m, yaw_m)
+        z1_x = differentiator_update(ox_par, ox_state, vx, a_thr_x, dt_int)
+        z1_y = differentiator_update(oy_par, oy_state, vy, a_thr_y, dt_int)
+        if par[_COMPENSATED] != 0.0:
+            comp_x, comp_y = deadband_compensation(par[_MASS], par[_DEADBAND], z1_x, z1_y)
+    a_z = law_command(zp, zs, e_pz, e_vz, a_rz, 0.0)
+    thrust, thrust_saturated = shape_thrust(par, st, a_z, roll_m, pitch_m, dt_shape)
+    a_x = law_command(xp, xs, e_px, e_vx, a_rx, comp_x)
+    a_y = law_command(yp, ys, e_py, e_vy, a_ry, comp_y)
+    roll_r, pitch_r, tilt_saturated = shape_axis(par, st, a_x, a_y, thrust, yaw_r, dt_shape)
+    law_advance(xp, xs, dt_int, tilt_saturated)
+    law_advance(yp, ys, dt_int, tilt_saturated)
+    law_advance(zp, zs, dt_int, thrust_saturated)
+    m = par[_MASS]
+    sigmas = xs[SIGMA], ys[SIGMA], zs[SIGMA]
+    return roll_r, pitch_r, thrust, tilt_saturated, thrust_saturated, *sigmas, m * ox_state[Z1], m * oy_state[Z1]
 
 
 class OuterLoopController:
@@ -132,6 +227,28 @@ class OuterLoopController:
         the app sets it to the latency it measures on the link."""
         self.attitude_tc_s = config.controller.attitude_time_constant_s
         self._sent: collections.deque = collections.deque()
+        deadband = observer.deadband_n if observer is not None else 0.0
+        self._params = state_vector(
+            (self.mass_kg, self.thrust_min_n, self.thrust_max_n, self._sin_angle_max, self.tilt_rate_max_rad_s)
+            + (self.thrust_rate_max_n_s, deadband, float(observer is not None), float(self.use_observer))
+        )
+        self._state = state_vector((0.0,) * 4)
+        self._tables: tuple | None = None
+        """The rows :func:`built_in_cycle` steps (the x, y, z laws', the observer axes' and
+        this controller's parameter and state vectors); None where a law is not a built-in
+        one (its methods are called instead: :meth:`_cycle`)."""
+        laws = (x_law, y_law, z_law)
+        if all(type(law) in BUILT_IN_LAWS for law in laws):
+            axes = (
+                observer.axes if observer is not None else tuple(SuperTwistingDifferentiator((0.0,) * 3) for _ in "xy")
+            )
+            owners = (*laws, *axes)
+            params, param_rows = table([*(o.params for o in owners), self._params])  # type: ignore[attr-defined]
+            states, state_rows = table([*(o.state for o in owners), self._state])  # type: ignore[attr-defined]
+            for owner, par, st in zip(owners, param_rows, state_rows):
+                owner.params, owner.state = par, st  # type: ignore[attr-defined]
+            self._params, self._state = param_rows[-1], state_rows[-1]
+            self._tables = (params, states)
         self.reset()
 
     def reset(self) -> None:
@@ -141,8 +258,8 @@ class OuterLoopController:
             law.reset()
         if self.observer is not None:
             self.observer.reset()
-        self._last_thrust_n = self.mass_kg * GRAVITY_M_S2
-        self._last_axis: tuple[float, float] | None = None
+        self._state[_LAST_THRUST] = self.mass_kg * GRAVITY_M_S2
+        self._state[_HAS_AXIS] = 0.0  # no axis yet: the first command is not rate-limited
         self._sent.clear()
 
     def engage(
@@ -175,9 +292,9 @@ class OuterLoopController:
         self.y_law.initialise(a_thr[1], e_p[1], e_v[1], a_r[1], comp[1])
         cc = max(MIN_THRUST_COSINE, math.cos(roll) * math.cos(pitch))
         self.z_law.initialise(GRAVITY_M_S2 - thrust * cc / self.mass_kg, e_p[2], e_v[2], a_r[2], 0.0)
-        self._last_thrust_n = thrust
         u_x, u_y, _ = thrust_axis_xy(a_thr[0], a_thr[1], thrust, self.mass_kg, 1.0)
-        self._last_axis = (u_x, u_y)
+        st = self._state
+        st[_LAST_THRUST], st[_AXIS_X], st[_AXIS_Y], st[_HAS_AXIS] = thrust, u_x, u_y, 1.0
 
     def _remember(self, time_s: float, roll: float, pitch: float, yaw: float, thrust_n: float) -> None:
         """Keep the net acceleration this command asks for (thrust plus the estimated wind),
@@ -228,7 +345,8 @@ class OuterLoopController:
 
     @property
     def last_thrust_n(self) -> float:
-        return self._last_thrust_n
+        """The thrust of the last command (N); m g before the first."""
+        return float(self._state[_LAST_THRUST])
 
     def hover_command(self, yaw: float) -> AttitudeThrustCommand:
         """Level attitude at hover thrust: the fallback for unusable input."""
@@ -247,9 +365,10 @@ class OuterLoopController:
         vx, vy, vz = state.velocity_ned
         roll_m, pitch_m, yaw_m = state.roll, state.pitch, state.yaw
         if self.latency_s > 0.0:  # the observer above sees the measurement; the laws the prediction
-            ax_m, ay_m = thrust_acceleration_xy(self._last_thrust_n, self.mass_kg, roll_m, pitch_m, yaw_m)
+            last_thrust = self.last_thrust_n
+            ax_m, ay_m = thrust_acceleration_xy(last_thrust, self.mass_kg, roll_m, pitch_m, yaw_m)
             bx, by = self.observer.disturbance_accel_m_s2 if self.observer is not None else (0.0, 0.0)
-            az_m = GRAVITY_M_S2 - self._last_thrust_n * math.cos(roll_m) * math.cos(pitch_m) / self.mass_kg
+            az_m = GRAVITY_M_S2 - last_thrust * math.cos(roll_m) * math.cos(pitch_m) / self.mass_kg
             (px, py, pz), (vx_p, vy_p, vz_p) = self.predict(
                 state.time_s, state.position_ned, state.velocity_ned, (ax_m + bx, ay_m + by, az_m)
             )
@@ -258,53 +377,67 @@ class OuterLoopController:
         rx, ry, rz = ref.position_ned
         rvx, rvy, rvz = ref.velocity_ned
         rax, ray, raz = ref.acceleration_ned
-
-        comp_x = comp_y = 0.0
-        observer = self.observer
-        if observer is not None:
-            a_thr = thrust_acceleration_xy(self._last_thrust_n, self.mass_kg, roll_m, pitch_m, yaw_m)
-            observer.update((vx, vy), a_thr, dt_int)
-            if self.use_observer:
-                comp_x, comp_y = observer.compensation_accel_m_s2
-
-        # Vertical: a_z command -> T = m (g - a_z) / (c phi c theta), measured angles
-        # (paper eqs. 19-29), clamped to the limits and to the thrust rate.
-        a_z = self.z_law.command(pz - rz, vz_p - rvz, raz, 0.0)
-        cc = max(MIN_THRUST_COSINE, math.cos(roll_m) * math.cos(pitch_m))
-        thrust_raw = self.mass_kg * (GRAVITY_M_S2 - a_z) / cc
-        thrust = min(self.thrust_max_n, max(self.thrust_min_n, thrust_raw))
-        if self._last_axis is not None:
-            step = self.thrust_rate_max_n_s * dt_shape
-            thrust = min(self._last_thrust_n + step, max(self._last_thrust_n - step, thrust))
-        thrust_saturated = thrust != thrust_raw
-
-        # Horizontal (paper eqs. 38-50), then the tilt-limited, rate-limited thrust axis.
-        a_x = self.x_law.command(px - rx, vx_p - rvx, rax, comp_x)
-        a_y = self.y_law.command(py - ry, vy_p - rvy, ray, comp_y)
+        errors = (px - rx, py - ry, pz - rz, vx_p - rvx, vy_p - rvy, vz_p - rvz)
+        measured = (rax, ray, raz, vx, vy, roll_m, pitch_m, yaw_m, ref.yaw, dt_int, dt_shape)
+        if self._tables is not None:
+            out = built_in_cycle(*self._tables, *errors, *measured)
+        else:
+            out = self._cycle(*errors, *measured)
+        roll_r, pitch_r, thrust, tilt_saturated, thrust_saturated, sigma_x, sigma_y, sigma_z, fx, fy = out
         yaw_r = ref.yaw
-        u_x, u_y, tilt_saturated = thrust_axis_xy(a_x, a_y, thrust, self.mass_kg, self._sin_angle_max)
-        if self._last_axis is not None:
-            u_x, u_y, rate_limited = limit_axis_step(self._last_axis, (u_x, u_y), self.tilt_rate_max_rad_s * dt_shape)
-            tilt_saturated = tilt_saturated or rate_limited
-        self._last_axis = (u_x, u_y)
-        roll_r, pitch_r = attitude_from_thrust_axis(u_x, u_y, yaw_r)
-
-        self.x_law.advance(dt_int, tilt_saturated)
-        self.y_law.advance(dt_int, tilt_saturated)
-        self.z_law.advance(dt_int, thrust_saturated)
-        self._last_thrust_n = thrust
         self._remember(state.time_s, roll_r, pitch_r, yaw_r, thrust)
-        fx, fy = self.wind_force_estimate_n
         diagnostics = {
-            "sigma_x": self.x_law.sigma,
-            "sigma_y": self.y_law.sigma,
-            "sigma_z": self.z_law.sigma,
+            "sigma_x": sigma_x,
+            "sigma_y": sigma_y,
+            "sigma_z": sigma_z,
             "wind_fx_n": fx,
             "wind_fy_n": fy,
             "tilt_saturated": float(tilt_saturated),
             "thrust_saturated": float(thrust_saturated),
         }
         return AttitudeThrustCommand(roll_r, pitch_r, yaw_r, thrust, diagnostics)
+
+    def _cycle(
+        self,
+        e_px,
+        e_py,
+        e_pz,
+        e_vx,
+        e_vy,
+        e_vz,
+        a_rx,
+        a_ry,
+        a_rz,
+        vx,
+        vy,
+        roll_m,
+        pitch_m,
+        yaw_m,
+        yaw_r,
+        dt_int,
+        dt_shape,
+    ) -> tuple:
+        """One cycle through the laws' methods (any :class:`~.laws.Law`): the observer on
+        the measured velocity, the altitude law and the thrust, the horizontal laws and
+        the thrust axis, then the integrators; (roll_r, pitch_r, thrust, tilt saturated,
+        thrust saturated, sigma x, y, z, F_hat x, y). :func:`built_in_cycle` is the same
+        for the built-in laws."""
+        comp_x = comp_y = 0.0
+        if self.observer is not None:
+            a_thr = thrust_acceleration_xy(self.last_thrust_n, self.mass_kg, roll_m, pitch_m, yaw_m)
+            self.observer.update((vx, vy), a_thr, dt_int)
+            if self.use_observer:
+                comp_x, comp_y = self.observer.compensation_accel_m_s2
+        a_z = self.z_law.command(e_pz, e_vz, a_rz, 0.0)
+        thrust, thrust_saturated = shape_thrust(self._params, self._state, a_z, roll_m, pitch_m, dt_shape)
+        a_x = self.x_law.command(e_px, e_vx, a_rx, comp_x)
+        a_y = self.y_law.command(e_py, e_vy, a_ry, comp_y)
+        roll_r, pitch_r, tilt_saturated = shape_axis(self._params, self._state, a_x, a_y, thrust, yaw_r, dt_shape)
+        self.x_law.advance(dt_int, tilt_saturated)
+        self.y_law.advance(dt_int, tilt_saturated)
+        self.z_law.advance(dt_int, thrust_saturated)
+        sigmas = self.x_law.sigma, self.y_law.sigma, self.z_law.sigma
+        return roll_r, pitch_r, thrust, tilt_saturated, thrust_saturated, *sigmas, *self.wind_force_estimate_n
 
 
 def _reference_finite(ref: Reference) -> bool:

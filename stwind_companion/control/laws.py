@@ -27,6 +27,11 @@ With an :class:`AdaptiveGains` attached, k1 = alpha(t) and k2 = 2 eps alpha(t) f
 the Shtessel-Taleb-Plestan adaptation (``adaptive-sta``).
 
 :class:`PidAxis` is the ArduCopter AC_PosControl cascade on one axis (``pid``, docs/method.md#baselines).
+
+The built-in laws keep their parameters and state in vectors and do their arithmetic in
+kernels (:mod:`stwind_companion.control.jit`): the methods call them, and so does the
+controller's compiled cycle, which runs all three axes in one call where numba is
+installed (:func:`law_command`, :func:`law_advance`).
 """
 
 from __future__ import annotations
@@ -34,6 +39,7 @@ from __future__ import annotations
 import math
 from typing import Protocol, runtime_checkable
 
+from stwind_companion.control.jit import kernel, state_vector
 from stwind_companion.control.smc import sign, switch
 
 
@@ -92,10 +98,11 @@ class AdaptiveGains:
     """alpha' = omega sgn(|sigma| - mu) if alpha > alpha_m else eta; beta = 2 eps alpha.
 
     Shtessel, Taleb, Plestan, Automatica 48(5), 2012; alpha clamped to
-    [alpha_min, alpha_max]; mu above the sampled STA's accuracy.
+    [alpha_min, alpha_max]; mu above the sampled STA's accuracy. The parameters; alpha
+    itself is part of the law's state (:attr:`SlidingModeAxis.alpha`).
     """
 
-    __slots__ = ("omega", "eta", "epsilon", "mu", "alpha_min", "alpha_max", "alpha_initial", "alpha")
+    __slots__ = ("omega", "eta", "epsilon", "mu", "alpha_min", "alpha_max", "alpha_initial")
 
     def __init__(
         self,
@@ -109,28 +116,52 @@ class AdaptiveGains:
     ):
         self.omega, self.eta, self.epsilon, self.mu = omega, eta, epsilon, mu
         self.alpha_min, self.alpha_max, self.alpha_initial = alpha_min, alpha_max, alpha_initial
-        self.alpha = alpha_initial
 
-    def reset(self) -> None:
-        self.alpha = self.alpha_initial
 
-    @property
-    def k1(self) -> float:
-        return self.alpha
+SLIDING_KIND, PID_KIND = 0.0, 1.0
+"""The built-in laws' codes, the first entry of their parameter vectors."""
 
-    @property
-    def k2(self) -> float:
-        return 2.0 * self.epsilon * self.alpha
+SIGMA = 1
+"""Where a built-in law's state vector holds its :attr:`~Law.sigma`."""
 
-    def advance(self, sigma: float, dt: float) -> None:
-        rate = self.omega * sign(abs(sigma) - self.mu) if self.alpha > self.alpha_min else self.eta
-        self.alpha = min(self.alpha_max, max(self.alpha_min, self.alpha + rate * dt))
+# SlidingModeAxis: parameter vector, then state vector
+_SLOPE, _K1, _P1, _K2, _P2, _EPS, _ADAPTIVE, _OMEGA, _ETA, _EPSILON, _MU, _ALPHA_MIN, _ALPHA_MAX, _ALPHA_0 = range(
+    1, 15
+)
+_INTEGRAL, _SIGMA, _MAGNITUDE, _SWITCHED, _ALPHA = range(5)
+assert _SIGMA == SIGMA
+
+
+@kernel
+def sliding_command(par, st, e_p: float, e_v: float, a_r: float, comp: float) -> float:
+    """:meth:`SlidingModeAxis.command` on its vectors."""
+    slope = par[_SLOPE]
+    sigma = e_v + slope * e_p
+    mag, sw = abs(sigma), switch(sigma, par[_EPS])  # sw(0) = 0: no term at sigma = 0
+    # sigma, |sigma| and sw(sigma), which advance integrates
+    st[_SIGMA], st[_MAGNITUDE], st[_SWITCHED] = sigma, mag, sw
+    k1 = par[_K1] if par[_ADAPTIVE] == 0.0 else st[_ALPHA]
+    return a_r - slope * e_v - comp - k1 * mag ** par[_P1] * sw - st[_INTEGRAL]
+
+
+@kernel
+def sliding_advance(par, st, dt: float, frozen: bool) -> None:
+    """:meth:`SlidingModeAxis.advance` on its vectors."""
+    sigma = st[_SIGMA]
+    adaptive = par[_ADAPTIVE] != 0.0
+    k2 = par[_K2] if not adaptive else 2.0 * par[_EPSILON] * st[_ALPHA]
+    if not frozen and sigma != 0.0:
+        st[_INTEGRAL] += dt * k2 * st[_MAGNITUDE] ** par[_P2] * st[_SWITCHED]
+    if adaptive and not frozen:  # no gain wind-up while saturated either
+        alpha = st[_ALPHA]
+        rate = par[_OMEGA] * sign(abs(sigma) - par[_MU]) if alpha > par[_ALPHA_MIN] else par[_ETA]
+        st[_ALPHA] = min(par[_ALPHA_MAX], max(par[_ALPHA_MIN], alpha + rate * dt))
 
 
 class SlidingModeAxis:
     """The paper's sliding-mode laws on one axis (see the module docstring)."""
 
-    __slots__ = ("slope", "k1", "p1", "k2", "p2", "eps", "adaptive", "integral", "_sigma", "_magnitude", "_switched")
+    __slots__ = ("slope", "k1", "p1", "k2", "p2", "eps", "adaptive", "params", "state")
 
     def __init__(
         self,
@@ -144,39 +175,71 @@ class SlidingModeAxis:
     ):
         self.slope, self.k1, self.p1, self.k2, self.p2, self.eps = slope, k1, p1, k2, p2, eps
         self.adaptive = adaptive
+        a = adaptive if adaptive is not None else AdaptiveGains(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+        self.params = state_vector(
+            (SLIDING_KIND, slope, k1, p1, k2, p2, eps, float(adaptive is not None))
+            + (a.omega, a.eta, a.epsilon, a.mu, a.alpha_min, a.alpha_max, a.alpha_initial)
+        )
+        self.state = state_vector((0.0,) * 5)
         self.reset()
 
     def reset(self) -> None:
-        self.integral = 0.0
-        # sigma, |sigma| and sw(sigma) of the last command(), which advance() integrates
-        self._sigma = self._magnitude = self._switched = 0.0
-        if self.adaptive is not None:
-            self.adaptive.reset()
+        st = self.state
+        st[_INTEGRAL] = st[_SIGMA] = st[_MAGNITUDE] = st[_SWITCHED] = 0.0
+        st[_ALPHA] = self.params[_ALPHA_0]
 
     @property
     def sigma(self) -> float:
-        return self._sigma
+        return float(self.state[_SIGMA])
+
+    @property
+    def integral(self) -> float:
+        """INT k2 |sigma|^p2 sw(sigma) dt (m/s^2)."""
+        return float(self.state[_INTEGRAL])
+
+    @property
+    def alpha(self) -> float:
+        """The adaptive gain alpha(t) (k1 = alpha, k2 = 2 eps alpha); alpha_initial while not adaptive."""
+        return float(self.state[_ALPHA])
 
     def command(self, e_p: float, e_v: float, a_r: float, comp: float) -> float:
-        sigma = e_v + self.slope * e_p
-        mag, sw = abs(sigma), switch(sigma, self.eps)  # sw(0) = 0: no term at sigma = 0
-        self._sigma, self._magnitude, self._switched = sigma, mag, sw
-        k1 = self.k1 if self.adaptive is None else self.adaptive.k1
-        return a_r - self.slope * e_v - comp - k1 * mag**self.p1 * sw - self.integral
+        return sliding_command(self.params, self.state, e_p, e_v, a_r, comp)
 
     def initialise(self, a_now: float, e_p: float, e_v: float, a_r: float, comp: float) -> None:
         """Restart with the integral that makes this sample's command ``a_now`` (what the
         vehicle is already doing), so engaging causes no step."""
         self.reset()
-        self.integral = self.command(e_p, e_v, a_r, comp) - a_now
+        self.state[_INTEGRAL] = self.command(e_p, e_v, a_r, comp) - a_now
 
     def advance(self, dt: float, frozen: bool) -> None:
-        sigma = self._sigma
-        k2 = self.k2 if self.adaptive is None else self.adaptive.k2
-        if not frozen and sigma != 0.0:
-            self.integral += dt * k2 * self._magnitude**self.p2 * self._switched
-        if self.adaptive is not None and not frozen:  # no gain wind-up while saturated either
-            self.adaptive.advance(sigma, dt)
+        sliding_advance(self.params, self.state, dt, frozen)
+
+
+# PidAxis: parameter vector, then state vector (_INTEGRAL first, as above)
+_POS_P, _VEL_P, _VEL_I, _VEL_D, _IMAX, _FILTER_HZ = range(1, 7)
+_ERR, _ERR_PREV, _DERIV, _HAS_PREV = range(1, 5)
+assert _ERR == SIGMA
+
+
+@kernel
+def pid_command(par, st, e_p: float, e_v: float, a_r: float, comp: float) -> float:
+    """:meth:`PidAxis.command` on its vectors."""
+    err = -e_v - par[_POS_P] * e_p
+    st[_ERR] = err
+    return a_r - comp + par[_VEL_P] * err + st[_INTEGRAL] + par[_VEL_D] * st[_DERIV]
+
+
+@kernel
+def pid_advance(par, st, dt: float, frozen: bool) -> None:
+    """:meth:`PidAxis.advance` on its vectors."""
+    err = st[_ERR]
+    if st[_HAS_PREV] != 0.0 and dt > 0.0:
+        alpha = 1.0 - math.exp(-2.0 * math.pi * par[_FILTER_HZ] * dt)
+        st[_DERIV] += alpha * ((err - st[_ERR_PREV]) / dt - st[_DERIV])
+    st[_ERR_PREV], st[_HAS_PREV] = err, 1.0
+    if not frozen:
+        imax = par[_IMAX]
+        st[_INTEGRAL] = min(imax, max(-imax, st[_INTEGRAL] + par[_VEL_I] * err * dt))
 
 
 class PidAxis:
@@ -186,54 +249,63 @@ class PidAxis:
     e = v_target - v, the D term low-pass filtered, the integral clamped to +-imax.
     """
 
-    __slots__ = (
-        "pos_p",
-        "vel_p",
-        "vel_i",
-        "vel_d",
-        "imax",
-        "filter_hz",
-        "integral",
-        "_err",
-        "_err_prev",
-        "_deriv",
-        "_has_prev",
-    )
+    __slots__ = ("pos_p", "vel_p", "vel_i", "vel_d", "imax", "filter_hz", "params", "state")
 
     def __init__(self, pos_p: float, vel_p: float, vel_i: float, vel_d: float, imax: float, filter_hz: float):
         self.pos_p, self.vel_p, self.vel_i, self.vel_d = pos_p, vel_p, vel_i, vel_d
         self.imax, self.filter_hz = imax, filter_hz
-        self.reset()
+        self.params = state_vector((PID_KIND, pos_p, vel_p, vel_i, vel_d, imax, filter_hz))
+        self.state = state_vector((0.0,) * 5)
 
     def reset(self) -> None:
-        self.integral = 0.0
-        self._err = 0.0
-        self._err_prev = 0.0
-        self._deriv = 0.0
-        self._has_prev = False
+        for i in range(len(self.state)):
+            self.state[i] = 0.0
 
     @property
     def sigma(self) -> float:
         """The velocity error (the PID's counterpart of a sliding variable), for logs."""
-        return self._err
+        return float(self.state[_ERR])
+
+    @property
+    def integral(self) -> float:
+        """vel_i INT e dt (m/s^2), within +-imax."""
+        return float(self.state[_INTEGRAL])
+
+    @integral.setter
+    def integral(self, value: float) -> None:
+        self.state[_INTEGRAL] = value
 
     def command(self, e_p: float, e_v: float, a_r: float, comp: float) -> float:
-        err = -e_v - self.pos_p * e_p
-        self._err = err
-        return a_r - comp + self.vel_p * err + self.integral + self.vel_d * self._deriv
+        return pid_command(self.params, self.state, e_p, e_v, a_r, comp)
 
     def initialise(self, a_now: float, e_p: float, e_v: float, a_r: float, comp: float) -> None:
         """Restart with the integral (within +-imax) that makes this sample's command
         ``a_now``; the derivative starts from this error, so it does not kick."""
         self.reset()
-        self.integral = min(self.imax, max(-self.imax, a_now - self.command(e_p, e_v, a_r, comp)))
-        self._err_prev, self._has_prev = self._err, True
+        st = self.state
+        st[_INTEGRAL] = min(self.imax, max(-self.imax, a_now - self.command(e_p, e_v, a_r, comp)))
+        st[_ERR_PREV], st[_HAS_PREV] = st[_ERR], 1.0
 
     def advance(self, dt: float, frozen: bool) -> None:
-        err = self._err
-        if self._has_prev and dt > 0.0:
-            alpha = 1.0 - math.exp(-2.0 * math.pi * self.filter_hz * dt)
-            self._deriv += alpha * ((err - self._err_prev) / dt - self._deriv)
-        self._err_prev, self._has_prev = err, True
-        if not frozen:
-            self.integral = min(self.imax, max(-self.imax, self.integral + self.vel_i * err * dt))
+        pid_advance(self.params, self.state, dt, frozen)
+
+
+BUILT_IN_LAWS = (SlidingModeAxis, PidAxis)
+"""The laws whose vectors :func:`law_command` and :func:`law_advance` step."""
+
+
+@kernel
+def law_command(par, st, e_p: float, e_v: float, a_r: float, comp: float) -> float:
+    """The command of the built-in law whose vectors these are."""
+    if par[0] == SLIDING_KIND:
+        return sliding_command(par, st, e_p, e_v, a_r, comp)
+    return pid_command(par, st, e_p, e_v, a_r, comp)
+
+
+@kernel
+def law_advance(par, st, dt: float, frozen: bool) -> None:
+    """The advance of the built-in law whose vectors these are."""
+    if par[0] == SLIDING_KIND:
+        sliding_advance(par, st, dt, frozen)
+    else:
+        pid_advance(par, st, dt, frozen)

@@ -28,26 +28,66 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from stwind_companion.control.jit import kernel, state_vector
 from stwind_companion.control.smc import sign, signed_power
+
+# SuperTwistingDifferentiator's state vector
+_Z0, Z1, _Z2, _Y_PREV, _U_PREV, _INITIALISED = range(6)
+
+
+@kernel
+def differentiator_update(par, st, measured: float, known_input: float, dt: float) -> float:
+    """:meth:`SuperTwistingDifferentiator.update` on its parameters (a0, a1, a2) and state vector."""
+    if st[_INITIALISED] == 0.0 or dt <= 0.0:
+        if st[_INITIALISED] == 0.0:
+            st[_Z0] = measured
+            st[_INITIALISED] = 1.0
+        st[_Y_PREV], st[_U_PREV] = measured, known_input
+        return st[Z1]
+    z1, z2 = st[Z1], st[_Z2]
+    e = st[_Z0] - st[_Y_PREV]
+    v0 = -par[0] * signed_power(e, 2.0 / 3.0) + z1
+    d1 = z1 - v0
+    v1 = -par[1] * math.copysign(math.sqrt(abs(d1)), d1) + z2
+    u = 0.5 * (st[_U_PREV] + known_input)
+    st[_Z0] += dt * (v0 + u) + 0.5 * dt * dt * z2  # Livne-Levant term
+    st[Z1] = z1 + dt * v1
+    st[_Z2] = z2 - dt * par[2] * sign(z2 - v1)
+    st[_Y_PREV], st[_U_PREV] = measured, known_input
+    return st[Z1]
 
 
 class SuperTwistingDifferentiator:
     """Scalar second-order differentiator with known input (the observer of one axis)."""
 
-    __slots__ = ("a0", "a1", "a2", "z0", "z1", "z2", "_y_prev", "_u_prev", "_initialised")
+    __slots__ = ("a0", "a1", "a2", "params", "state")
 
     def __init__(self, gains: tuple[float, float, float]):
         self.a0, self.a1, self.a2 = (float(g) for g in gains)
+        self.params = state_vector((self.a0, self.a1, self.a2))
+        self.state = state_vector((0.0,) * 6)
         self.reset()
 
     def reset(self, disturbance: float = 0.0) -> None:
         """Restart; the next update initialises z0 on its measurement."""
-        self.z0 = 0.0
-        self.z1 = float(disturbance)
-        self.z2 = 0.0
-        self._y_prev = 0.0
-        self._u_prev = 0.0
-        self._initialised = False
+        st = self.state
+        st[_Z0] = st[_Z2] = st[_Y_PREV] = st[_U_PREV] = st[_INITIALISED] = 0.0
+        st[Z1] = float(disturbance)
+
+    @property
+    def z0(self) -> float:
+        """The estimate of y."""
+        return float(self.state[_Z0])
+
+    @property
+    def z1(self) -> float:
+        """The estimate of the disturbance b."""
+        return float(self.state[Z1])
+
+    @property
+    def z2(self) -> float:
+        """The estimate of b'."""
+        return float(self.state[_Z2])
 
     def update(self, measured: float, known_input: float, dt: float) -> float:
         """Advance from the previous sample to this one; returns z1 (the disturbance b).
@@ -56,22 +96,7 @@ class SuperTwistingDifferentiator:
         is corrected by the previous sample's error (explicit scheme) and integrates U
         over the step with the trapezoid rule.
         """
-        if not self._initialised or dt <= 0.0:
-            if not self._initialised:
-                self.z0 = measured
-                self._initialised = True
-            self._y_prev, self._u_prev = measured, known_input
-            return self.z1
-        e = self.z0 - self._y_prev
-        v0 = -self.a0 * signed_power(e, 2.0 / 3.0) + self.z1
-        d1 = self.z1 - v0
-        v1 = -self.a1 * math.copysign(math.sqrt(abs(d1)), d1) + self.z2
-        u = 0.5 * (self._u_prev + known_input)
-        self.z0 += dt * (v0 + u) + 0.5 * dt * dt * self.z2  # Livne-Levant term
-        self.z1 += dt * v1
-        self.z2 -= dt * self.a2 * sign(self.z2 - v1)
-        self._y_prev, self._u_prev = measured, known_input
-        return self.z1
+        return differentiator_update(self.params, self.state, measured, known_input, dt)
 
 
 @dataclass(frozen=True, slots=True)
@@ -134,14 +159,24 @@ class WindObserver:
     @property
     def compensation_accel_m_s2(self) -> tuple[float, float]:
         """z1 as fed to a control law: zero on an axis where |F_hat_i| <= deadband (paper V.B)."""
-        m, db = self.mass_kg, self.deadband_n
-        zx, zy = self._x.z1, self._y.z1
-        return (zx if abs(m * zx) > db else 0.0, zy if abs(m * zy) > db else 0.0)
+        return deadband_compensation(self.mass_kg, self.deadband_n, self._x.z1, self._y.z1)
+
+    @property
+    def axes(self) -> tuple[SuperTwistingDifferentiator, SuperTwistingDifferentiator]:
+        """The differentiators of x and y."""
+        return self._x, self._y
 
     def estimate(self) -> WindEstimate:
         return WindEstimate(self.wind_force_estimate_n, self.disturbance_accel_m_s2)
 
 
+@kernel
+def deadband_compensation(mass_kg: float, deadband_n: float, z1_x: float, z1_y: float) -> tuple[float, float]:
+    """:attr:`WindObserver.compensation_accel_m_s2` from the z1 of each axis."""
+    return (z1_x if abs(mass_kg * z1_x) > deadband_n else 0.0), (z1_y if abs(mass_kg * z1_y) > deadband_n else 0.0)
+
+
+@kernel
 def thrust_acceleration_xy(
     thrust_n: float, mass_kg: float, roll: float, pitch: float, yaw: float
 ) -> tuple[float, float]:
