@@ -356,8 +356,8 @@ def innovations(sitl, t0: float, t1: float) -> np.ndarray:
 def test_turbulence_and_gps_glitch_fly_through(real_sitl, tmp_path):
     """5 m/s wind with SIM_WIND_TURB 2 m/s, and 15 s into the circle the GPS jumps 5 m
     north and 5 m east for 2 s (set over SERIAL1): every setpoint finite and inside the
-    limits, no chase of the jump (EKF tracking error under 30 cm, commanded tilt under
-    ArduCopter's own 30 deg), and the circle within 10 cm again 5 s after."""
+    limits, no chase of the jump (EKF tracking error under 30 cm, commanded tilt 5 deg
+    short of the limit), and the circle within 10 cm again 5 s after."""
     sitl = real_sitl({**SITL_PARAMS, "SIM_WIND_SPD": WIND_M_S, "SIM_WIND_TURB": 2.0})
     config = write_config(tmp_path, COMPANION_3KG, ALARM_3KG)
     run = start_companion(
@@ -391,6 +391,10 @@ def test_turbulence_and_gps_glitch_fly_through(real_sitl, tmp_path):
     glitch = window(c, t_on, t_off + 5.0)
     assert glitch.sum() >= 300
     assert err[glitch].max() < 0.30
-    assert tilt_deg(c["cmd_roll_rad"][glitch], c["cmd_pitch_rad"][glitch]).max() < 30.0
+    # Chasing a 5 m jump would pin the commanded tilt at the limit (40 deg). The 2 m/s
+    # turbulence alone peaks at 20-26 deg in 2 s windows of this flight, and at 32 deg
+    # once on a loaded machine (the companion's stalls at 5x): a margin of 5 deg.
+    angle_max_deg = load_config(config).limits.angle_max_deg
+    assert tilt_deg(c["cmd_roll_rad"][glitch], c["cmd_pitch_rad"][glitch]).max() < angle_max_deg - 5.0
     recovered = window(c, t_off + 5.0, t_off + 15.0)
     assert recovered.sum() >= 450 and err[recovered].max() < 0.10
