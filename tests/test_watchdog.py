@@ -72,8 +72,10 @@ def test_watchdog_brakes_a_5s_link_cut_and_the_companion_lands(kind, request, tm
     braked = [t for t, mode in beats if mode == MODE_BRAKE]
     assert braked, beats[-20:]
     # BRAKE the watchdog's timeout after the last setpoint (the one before the cut, at
-    # most a period early), seen within a heartbeat period (1 Hz)
-    assert cut.began_s + WATCHDOG_TMO_S - 0.05 <= braked[0] <= cut.began_s + WATCHDOG_TMO_S + 1.1, (
+    # most a period early), seen within a heartbeat period (1 Hz); a HEARTBEAT carries
+    # no time: the watch dates it by the newest GLOBAL_POSITION_INT (10 Hz), up to a
+    # period before it was sent (0.195 s after the cut began, once, on the real firmware)
+    assert cut.began_s + WATCHDOG_TMO_S - 0.05 - 0.1 <= braked[0] <= cut.began_s + WATCHDOG_TMO_S + 1.1, (
         cut.began_s,
         braked[0],
     )
