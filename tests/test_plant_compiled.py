@@ -119,3 +119,22 @@ def test_the_companion_does_not_import_numba():
     out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, env=env, timeout=120)
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip() == "[]", out.stdout
+
+
+def test_the_kernel_cache_follows_every_kernel_source(tmp_path):
+    """numba keys a cached kernel by its own file only; the cache directory is keyed by all
+    of the kernels' sources, so a changed callee (a law under the controller's cycle, a
+    helper under the plant's step) is never served compiled in its old form."""
+    from stwind_companion.control import jit as control_jit
+
+    for name, text in (("laws.py", "a = 1\n"), ("controllers.py", "b = 2\n")):
+        (tmp_path / name).write_text(text)
+    files = sorted(tmp_path.glob("*.py"))
+    before = control_jit.sources_digest(files, tmp_path)
+    assert control_jit.sources_digest(files, tmp_path) == before
+    (tmp_path / "laws.py").write_text("a = 3\n")  # the callee changes, its caller does not
+    assert control_jit.sources_digest(files, tmp_path) != before
+    if "NUMBA_CACHE_DIR" not in os.environ and os.environ.get("NUMBA_DISABLE_JIT") != "1":
+        import numba
+
+        assert numba.config.CACHE_DIR == str(control_jit.cache_directory())

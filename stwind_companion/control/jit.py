@@ -17,11 +17,19 @@ Which one is decided once per process, when the kernels' modules are imported:
   MemoryDenyWriteExecute=yes forbids the executable memory numba needs (its import fails).
 
 ``NUMBA_DISABLE_JIT=1`` turns both off.
+
+numba's cache (``cache=True``) is keyed by each kernel's own file, not by the files of
+the kernels it calls and inlines: a changed law would leave the controller's cycle
+cached with the old one. So unless ``NUMBA_CACHE_DIR`` is set, the cache lives in a
+directory of its own for each version of the kernels' sources (:func:`cache_directory`).
 """
 
 from __future__ import annotations
 
+import hashlib
 import os
+from collections.abc import Iterable
+from pathlib import Path
 
 import numpy as np
 
@@ -29,14 +37,41 @@ COMPILE_ENV = "STWIND_COMPILE"
 """Set to 1 to compile the controller core's kernels in a process (see the module docstring)."""
 
 
+_PACKAGES = Path(__file__).resolve().parents[2]
+KERNEL_SOURCES = ("stwind_companion/control", "stwind_companion/frames.py", "sitl/plant")
+"""Where every kernel, and everything a kernel calls, is defined (relative to the packages' root)."""
+
+
+def sources_digest(files: Iterable[Path], root: Path) -> str:
+    """A digest of the files' names (relative to ``root``) and contents."""
+    h = hashlib.sha256()
+    for f in sorted(files):
+        h.update(str(f.relative_to(root)).encode() + b"\0" + f.read_bytes() + b"\0")
+    return h.hexdigest()[:16]
+
+
+def cache_directory() -> Path:
+    """numba's cache for this version of the kernels' sources (under ``$XDG_CACHE_HOME``)."""
+    files = [
+        f
+        for s in KERNEL_SOURCES
+        for f in ((_PACKAGES / s).rglob("*.py") if (_PACKAGES / s).is_dir() else [_PACKAGES / s])
+    ]
+    base = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
+    return base / "stwind-companion" / "numba" / sources_digest(files, _PACKAGES)
+
+
 def numba_module():
-    """numba, or None where it is not installed or ``NUMBA_DISABLE_JIT=1``."""
+    """numba, or None where it is not installed or ``NUMBA_DISABLE_JIT=1``; its cache
+    directory is :func:`cache_directory` unless ``NUMBA_CACHE_DIR`` names one."""
     if os.environ.get("NUMBA_DISABLE_JIT") == "1":
         return None
     try:
         import numba
     except ImportError:  # the plain install: pure Python
         return None
+    if not numba.config.CACHE_DIR:
+        numba.config.CACHE_DIR = str(cache_directory())
     return numba
 
 
