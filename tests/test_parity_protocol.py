@@ -368,7 +368,11 @@ def test_message_interval_is_per_link(vehicle):
     assert (
         observed.command(mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, 12345, 100000) == mavlink.MAV_RESULT_DENIED
     )  # no such message
-    assert 38 <= sum(m.get_type() == "ATTITUDE" for m in seen) <= 42
+    # 20 Hz by the messages' own stamps: counting what arrived while another link's clock
+    # advanced 2 s missed the edges by a message or two on a loaded host (36 of 40)
+    stamps = [m.time_boot_ms / 1000.0 for m in seen if m.get_type() == "ATTITUDE"]
+    assert len(stamps) >= 30 and stamps[-1] - stamps[0] >= 1.5, stamps
+    assert (len(stamps) - 1) / (stamps[-1] - stamps[0]) == pytest.approx(20.0, rel=0.05)
     assert not any(m.get_type() == "ATTITUDE" for m in on_other)
 
 
