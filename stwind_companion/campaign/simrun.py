@@ -21,6 +21,7 @@ import traceback
 import numpy as np
 
 from stwind_companion.config import load_config, replace_in
+from stwind_companion.control import jit as control_jit
 from stwind_companion.simulation import RunMetrics, compute_metrics, get_scenario, run_scenario
 
 log = logging.getLogger(__name__)
@@ -211,8 +212,7 @@ def run_one(params: dict, overrides: dict) -> dict:
 def prepare_worker() -> dict:
     """Import the simulator and load (or compile) the kernels: a short run, not recorded;
     which kernels this process compiled (the controller core's where ``STWIND_COMPILE=1``)."""
-    from sitl.plant import jit as plant_jit
-    from stwind_companion.control import jit as control_jit
+    from sitl.plant import jit as plant_jit  # here: importing it imports numba, which the companion never does
 
     run_scenario(load_config(None), get_scenario("hover"), "pid", duration_s=0.1)
     return {"plant_compiled": plant_jit.COMPILED, "controller_compiled": control_jit.COMPILED}

@@ -161,7 +161,7 @@ def sliding_advance(par, st, dt: float, frozen: bool) -> None:
 class SlidingModeAxis:
     """The paper's sliding-mode laws on one axis (see the module docstring)."""
 
-    __slots__ = ("slope", "k1", "p1", "k2", "p2", "eps", "adaptive", "params", "state")
+    __slots__ = ("params", "state")
 
     def __init__(
         self,
@@ -173,8 +173,6 @@ class SlidingModeAxis:
         eps: float,
         adaptive: AdaptiveGains | None = None,
     ):
-        self.slope, self.k1, self.p1, self.k2, self.p2, self.eps = slope, k1, p1, k2, p2, eps
-        self.adaptive = adaptive
         a = adaptive if adaptive is not None else AdaptiveGains(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
         self.params = state_vector(
             (SLIDING_KIND, slope, k1, p1, k2, p2, eps, float(adaptive is not None))
